@@ -1,0 +1,82 @@
+"""Bus specs: one string names a python-can bus (DESIGN section 6).
+
+    virtual:NAME                 python-can's in-process virtual bus (tests, embedded simulator)
+    socketcan:IFACE              Linux SocketCAN (vcan0, can0)
+    remote:ws://127.0.0.1:PORT   a python-can-remote hub, across processes
+    INTERFACE:CHANNEL            any other python-can interface, e.g. pcan:PCAN_USBBUS1
+"""
+
+from __future__ import annotations
+
+import re
+import socket
+from dataclasses import dataclass
+from urllib.parse import urlsplit
+
+import can
+
+_IFACE = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # Linux IFNAMSIZ is 16 with the NUL
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    interface: str
+    channel: str
+
+    def __str__(self) -> str:
+        return f"{self.interface}:{self.channel}"
+
+
+def af_can_available() -> bool:
+    """True when this kernel can open a raw CAN socket (SocketCAN works)."""
+    if not hasattr(socket, "AF_CAN"):
+        return False
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+    except OSError:
+        return False
+    return True
+
+
+def parse_bus_spec(spec: str) -> BusSpec:
+    """Check a bus spec and split it; ValueError names the spec and what is wrong with it."""
+    if not isinstance(spec, str) or ":" not in spec:
+        raise ValueError(f"bad bus spec {spec!r}: expected INTERFACE:CHANNEL, e.g. virtual:sim")
+    interface, channel = spec.split(":", 1)
+    if not interface or not channel:
+        raise ValueError(f"bad bus spec {spec!r}: interface and channel must both be given")
+    if interface == "remote":
+        url = urlsplit(channel)
+        if url.scheme not in ("ws", "wss") or not url.hostname:
+            raise ValueError(f"bad bus spec {spec!r}: expected remote:ws://HOST:PORT")
+        try:
+            port = url.port
+        except ValueError:
+            raise ValueError(f"bad bus spec {spec!r}: port is not a number 1..65535") from None
+        if port is None:
+            raise ValueError(f"bad bus spec {spec!r}: remote needs an explicit port")
+        path = url.path or "/"
+        return BusSpec("remote", f"{url.scheme}://{url.hostname}:{port}{path}")
+    if interface == "socketcan" and not _IFACE.match(channel):
+        raise ValueError(f"bad bus spec {spec!r}: {channel!r} is not a network interface name")
+    if interface not in can.VALID_INTERFACES:
+        known = ", ".join(sorted(can.VALID_INTERFACES))
+        raise ValueError(f"bad bus spec {spec!r}: unknown interface {interface!r} (known: {known})")
+    return BusSpec(interface, channel)
+
+
+def open_bus(spec: str, **kwargs) -> can.BusABC:
+    """Open the python-can bus a spec names. Extra keyword arguments go to `can.Bus`.
+
+    A malformed spec raises ValueError; a well-formed one the system cannot open raises the
+    interface's own error (for socketcan on a kernel without AF_CAN, an OSError that says so).
+    """
+    parsed = parse_bus_spec(spec)
+    if parsed.interface == "socketcan" and not af_can_available():
+        raise OSError(
+            f"cannot open {spec!r}: this kernel has no AF_CAN sockets (SocketCAN). On a Linux "
+            "host: modprobe vcan; ip link add vcan0 type vcan; ip link set vcan0 up"
+        )
+    if parsed.interface == "virtual":
+        kwargs.setdefault("receive_own_messages", False)
+    return can.Bus(interface=parsed.interface, channel=parsed.channel, **kwargs)

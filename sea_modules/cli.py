@@ -1,0 +1,158 @@
+"""`sea bus`: look at and act on the modules of a bus.
+
+    sea bus scan --bus SPEC              nodes, states, serials, firmware and protocol versions
+    sea bus dump --bus SPEC -o run.log   every frame, in candump -L format (cantools decode reads it)
+    sea bus estop --bus SPEC             latch e-stop on every module
+    sea bus clear --bus SPEC --node N    clear faults / e-stop (-> DISABLED)
+    sea bus config get|set --bus SPEC --node N REGISTER [VALUE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+import time
+
+import can
+
+from .bus import open_bus
+from .driver import ConfigError, DriverError, ModuleGroup, StateError
+from .protocol import REGISTERS, State
+
+ALL_NODES = range(1, 128)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bus", help="scan, dump, e-stop, clear, configure modules on a bus",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    bus_sub = p.add_subparsers(dest="bus_command", required=True)
+
+    def with_bus(name: str, help_: str) -> argparse.ArgumentParser:
+        q = bus_sub.add_parser(name, help=help_)
+        q.add_argument("--bus", required=True, help="bus spec, e.g. socketcan:can0")
+        q.add_argument("--json", action="store_true", help="machine-readable output")
+        return q
+
+    q = with_bus("scan", "list the modules that answer")
+    q.add_argument("--timeout", type=float, default=0.5, help="listening window, s")
+    q.set_defaults(func=scan)
+
+    q = with_bus("dump", "write every frame in candump -L format")
+    q.add_argument("-o", "--output", default="-", help="file, or - for standard output")
+    q.add_argument("--duration", type=float, default=None, help="stop after S seconds")
+    q.add_argument("--count", type=int, default=None, help="stop after N frames")
+    q.set_defaults(func=dump)
+
+    q = with_bus("estop", "latch e-stop on every module")
+    q.set_defaults(func=estop)
+
+    q = with_bus("clear", "clear faults and e-stop (modules go DISABLED)")
+    q.add_argument("--node", type=int, action="append", required=True)
+    q.set_defaults(func=clear)
+
+    q = with_bus("config", "read or write a configuration register")
+    q.add_argument("action", choices=("get", "set"))
+    q.add_argument("--node", type=int, action="append", required=True)
+    q.add_argument("register", choices=[r.name for r in REGISTERS])
+    q.add_argument("value", nargs="?", type=float)
+    q.set_defaults(func=config)
+
+
+def _emit(args: argparse.Namespace, data, text: str) -> None:
+    print(json.dumps(data) if args.json else text, flush=True)
+
+
+def scan(args: argparse.Namespace) -> int:
+    with ModuleGroup(args.bus, ALL_NODES) as group:
+        found = group.discover(args.timeout, full=True).found
+        rows = []
+        for node, hb in found.items():
+            try:
+                serial = int(group.read(node, "serial_number"))
+                fw = int(group.read(node, "firmware_version"))
+                version = f"{fw >> 16}.{(fw >> 8) & 0xFF}.{fw & 0xFF}"
+            except ConfigError as exc:
+                serial, version = None, f"? ({exc})"
+            rows.append({"node": node, "state": hb.state.name, "fault": hb.fault.name,
+                         "uptime_ms": hb.uptime_ms, "protocol": hb.protocol_version,
+                         "serial": serial, "firmware": version})
+    lines = [f"{'node':>4}  {'state':<9} {'fault':<17} {'serial':>10}  firmware  protocol"]
+    lines += [f"{r['node']:>4}  {r['state']:<9} {r['fault']:<17} "
+              f"{r['serial'] if r['serial'] is None else hex(r['serial']):>10}  "
+              f"{r['firmware']:<9} {r['protocol']}" for r in rows]
+    lines.append(f"{len(rows)} module(s)")
+    _emit(args, rows, "\n".join(lines))
+    return 0 if rows else 1
+
+
+def dump(args: argparse.Namespace) -> int:
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    out = sys.stdout if args.output == "-" else open(args.output, "w")
+    writer = can.CanutilsLogWriter(out, channel=args.bus.split(":", 1)[1])
+    bus = open_bus(args.bus)
+    n, end = 0, None if args.duration is None else time.monotonic() + args.duration
+    try:
+        while not stop.is_set() and (args.count is None or n < args.count):
+            if end is not None and time.monotonic() >= end:
+                break
+            msg = bus.recv(timeout=0.1)
+            if msg is not None:
+                writer.on_message_received(msg)
+                n += 1
+    finally:
+        out.flush()
+        if out is not sys.stdout:
+            out.close()
+        bus.shutdown()
+    print(f"sea bus dump: {n} frames", file=sys.stderr)
+    return 0
+
+
+def estop(args: argparse.Namespace) -> int:
+    with ModuleGroup(args.bus, ALL_NODES) as group:
+        found = group.discover(0.3, full=True).found
+        group.estop()
+        time.sleep(0.05)
+        states = {n: s for n, s in group.states.items() if n in found}
+    latched = [n for n, s in states.items() if s == State.ESTOP]
+    _emit(args, {"latched": latched, "heard": sorted(found)},
+          f"e-stop latched on {len(latched)} of {len(found)} module(s) heard")
+    return 0 if len(latched) == len(found) else 1
+
+
+def clear(args: argparse.Namespace) -> int:
+    with ModuleGroup(args.bus, args.node) as group:
+        try:
+            group.clear()
+        except StateError as exc:
+            print(f"sea bus clear: {exc}", file=sys.stderr)
+            return 1
+    _emit(args, {"cleared": args.node}, f"cleared {args.node}: DISABLED")
+    return 0
+
+
+def config(args: argparse.Namespace) -> int:
+    if (args.action == "set") != (args.value is not None):
+        print("sea bus config: 'set' takes a VALUE, 'get' does not", file=sys.stderr)
+        return 2
+    with ModuleGroup(args.bus, args.node) as group:
+        try:
+            if args.action == "get":
+                values = group.read_all(args.register)
+            else:
+                values = {n: v[args.register] for n, v in
+                          group.configure({args.register: args.value}).items()}
+        except ValueError as exc:
+            print(f"sea bus config: {exc}", file=sys.stderr)
+            return 2
+        except DriverError as exc:
+            print(f"sea bus config: {exc}", file=sys.stderr)
+            return 1
+    _emit(args, {str(n): v for n, v in values.items()},
+          "\n".join(f"node {n}: {args.register} = {v:g}" for n, v in values.items()))
+    return 0

@@ -1,0 +1,1 @@
+"""Simulated SEA modules (the module firmware model) over physics backends."""

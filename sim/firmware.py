@@ -1,0 +1,383 @@
+"""The module firmware model: protocol v1 as a module implements it (DESIGN section 2).
+
+One `ModuleFirmware` runs every simulated module of a robot: per-module state lives in numpy
+arrays, frames are handled one at a time in arrival order, exactly as N separate modules on one
+bus would see them. It is the contract for real module firmware too; `docs/protocol.md`
+describes the same behaviour in prose.
+
+Time: `now` is the module clock (simulated time in lockstep, wall time in realtime); it drives
+the watchdog and uptime. Heartbeats are scheduled on the caller's wall clock (`tick`).
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from sea_modules.protocol import (
+    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, NMT, POS_CMD,
+    PROTOCOL_VERSION, REGISTERS, SYNC, TELEMETRY, ConfigOp, ConfigStatus, FaultCode,
+    InvalidFrame, Nmt, SafeMode, State, Status, TelemetryPage, classify,
+)
+from sea_modules.protocol.registers import BY_ADDRESS
+
+from .backend import LIMP, POSITION, PhysicsBackend, Sensors
+
+Send = Callable[[int, bytes], None]
+OVER_TEMPERATURE_C = 80.0
+_FB_FIELDS = {f.name: f for f in FEEDBACK.fields}
+
+
+class ModuleFirmware:
+    """The firmware of modules `nodes` (node i drives backend joint i)."""
+
+    def __init__(self, nodes: Sequence[int], backend: PhysicsBackend, send: Send,
+                 serial_base: int = 0x5EA00000) -> None:
+        self.nodes = np.asarray(nodes, dtype=int)
+        if len(self.nodes) != backend.n:
+            raise ValueError(f"{len(self.nodes)} nodes for a backend of {backend.n} joints")
+        self.n = len(self.nodes)
+        self.backend = backend
+        self.send = send
+        self.col = {int(node): i for i, node in enumerate(self.nodes)}
+        self.serial = serial_base + self.nodes
+        self._power_on(np.ones(self.n, dtype=bool), now=0.0)
+        self._next_heartbeat = np.zeros(self.n)
+        self.frames_invalid = np.zeros(self.n, dtype=np.int64)  # survives nothing: reset clears
+        self.frames_received = np.zeros(self.n, dtype=np.int64)
+        self.watchdog_trips = np.zeros(self.n, dtype=np.int64)
+        self.commands_refused = np.zeros(self.n, dtype=np.int64)
+        self.booted = False
+
+    # ------------------------------------------------------------------ power-on and reset
+    def _power_on(self, mask: np.ndarray, now: float) -> None:
+        if not hasattr(self, "config"):
+            self.config = {r.name: np.full(self.n, float(r.default)) for r in REGISTERS}
+            self.state = np.full(self.n, int(State.BOOT))
+            self.fault = np.zeros(self.n, dtype=int)
+            self.safe_watchdog = np.zeros(self.n, dtype=bool)
+            self.setpoint = np.zeros(self.n)
+            self.velocity_ff = np.zeros(self.n)
+            self.torque_ff = np.zeros(self.n)
+            self.fresh_setpoint = np.zeros(self.n, dtype=bool)
+            self.last_setpoint = np.zeros(self.n)
+            self.hold = np.zeros(self.n)
+            self.limited = np.zeros(self.n, dtype=bool)
+            self.boot_time = np.zeros(self.n)
+            self.cycle = 0
+            self.syncs = 0
+        for r in REGISTERS:
+            self.config[r.name][mask] = float(r.default)
+        self.config["serial_number"][:] = self.serial
+        self.state[mask] = int(State.BOOT)
+        self.fault[mask] = 0
+        self.safe_watchdog[mask] = False
+        self.fresh_setpoint[mask] = False
+        self.boot_time[mask] = now
+
+    def boot(self, now: float, wall: float) -> None:
+        """Power on every module: boot-up frame (state BOOT), then DISABLED."""
+        everyone = np.ones(self.n, dtype=bool)
+        self._reboot(everyone, now, wall)
+        self.booted = True
+
+    def _reboot(self, mask: np.ndarray, now: float, wall: float) -> None:
+        self._power_on(mask, now)
+        for i in np.flatnonzero(mask):
+            self.frames_invalid[i] = self.frames_received[i] = 0
+            self.watchdog_trips[i] = self.commands_refused[i] = 0
+            self._heartbeat(i, now)  # the boot-up frame
+        self._set_state(mask, State.DISABLED, now, wall)
+
+    # ------------------------------------------------------------------ outgoing frames
+    def _heartbeat(self, i: int, now: float) -> None:
+        uptime = int(max(0.0, now - self.boot_time[i]) * 1000) & 0xFFFFFFFF
+        self.send(HEARTBEAT.frame_id(int(self.nodes[i])),
+                  HEARTBEAT.encode(state=int(self.state[i]), fault=int(self.fault[i]),
+                                   uptime_ms=uptime, protocol_version=PROTOCOL_VERSION))
+
+    def _fault_frame(self, i: int, code: FaultCode, detail: int) -> None:
+        self.send(FAULT.frame_id(int(self.nodes[i])),
+                  FAULT.encode(code=int(code), detail=int(detail) & 0xFFFFFFFF,
+                               cycle=self.cycle, state=int(self.state[i])))
+
+    def _set_state(self, mask: np.ndarray, state: State, now: float, wall: float) -> None:
+        """Move the masked modules to `state`, update their servos, announce the change."""
+        changed = mask & (self.state != int(state))
+        if not changed.any():
+            return
+        self.state[changed] = int(state)
+        if state == State.ENABLED:  # hold where the motor is: enabling never moves the joint
+            motor = self.backend.sense().motor_angle
+            self.setpoint[changed] = motor[changed]
+            self.velocity_ff[changed] = self.torque_ff[changed] = 0.0
+            self.last_setpoint[changed] = now
+        if state == State.SAFE:
+            self.hold[changed] = self.backend.sense().motor_angle[changed]
+        if state != State.SAFE:
+            self.safe_watchdog[changed] = False
+        if state in (State.DISABLED, State.ENABLED):
+            self.fault[changed] = 0
+        self._apply()
+        for i in np.flatnonzero(changed):
+            self._heartbeat(i, now)
+            self._next_heartbeat[i] = wall + self.config["heartbeat_ms"][i] / 1000.0
+
+    def _apply(self) -> None:
+        """Hand each module's servo command to the physics: ENABLED tracks the (limited)
+        setpoint, SAFE holds or goes limp as configured, every other state is limp."""
+        c = self.config
+        enabled = self.state == int(State.ENABLED)
+        safe_hold = (self.state == int(State.SAFE)) & (c["safe_mode"] == int(SafeMode.DAMPED_HOLD))
+        target = np.clip(self.setpoint, c["position_min"], c["position_max"])
+        self.limited = enabled & (target != self.setpoint)
+        motor_target = np.where(enabled, target + self.torque_ff / c["spring_k"], self.hold)
+        mode = np.where(enabled | safe_hold, POSITION, LIMP)
+        vff = np.where(enabled, self.velocity_ff, 0.0)
+        self.backend.command(mode, motor_target, vff, c["speed_limit"], c["torque_limit"])
+
+    # ------------------------------------------------------------------ incoming frames
+    def handle(self, arbitration_id: int, data: bytes, now: float, wall: float,
+               extended: bool = False) -> bool:
+        """Act on one received frame. Returns True for a SYNC (the caller may step physics)."""
+        if extended:
+            return False  # not protocol v1 traffic: another device's
+        hit = classify(arbitration_id)
+        if hit is None:
+            i = self.col.get(arbitration_id & 0x7F)
+            if i is not None:
+                self.frames_invalid[i] += 1  # unknown function addressed to this module
+            return False
+        spec, address = hit
+        if spec.sender == "module":
+            return False  # another module's frame
+        if spec is SYNC:
+            return self._on_sync(data, now, wall)
+        if spec is GROUP_POS:
+            self._on_group(address, data, now)
+        elif spec is NMT:
+            self._on_nmt(data, now, wall)
+        else:
+            i = self.col.get(address)
+            if i is None:
+                return False  # for a module that is not ours
+            if spec is POS_CMD:
+                self._on_pos_cmd(i, data, now)
+            elif spec is CONFIG_REQ:
+                self._on_config(i, data)
+        return False
+
+    def _on_nmt(self, data: bytes, now: float, wall: float) -> None:
+        try:
+            v = NMT.decode(data)
+        except InvalidFrame:
+            target = data[1] if len(data) == 2 else 0
+            self._count_invalid(self._targets(target))
+            return
+        mask = self._targets(v["node"])
+        if not mask.any():
+            return
+        self.frames_received[mask] += 1
+        cmd, st = Nmt(v["command"]), self.state
+        if cmd == Nmt.ESTOP:
+            newly = mask & (st != int(State.ESTOP))
+            self._set_state(mask, State.ESTOP, now, wall)
+            for i in np.flatnonzero(newly):
+                self._fault_frame(i, FaultCode.ESTOP, 0)
+            return
+        estopped = mask & (st == int(State.ESTOP))
+        if cmd == Nmt.ENABLE:
+            ok = mask & (st == int(State.DISABLED))
+            self._refuse(mask & ~ok & (st != int(State.ENABLED)))
+            self._set_state(ok, State.ENABLED, now, wall)
+        elif cmd == Nmt.DISABLE:
+            ok = mask & np.isin(st, [int(State.ENABLED), int(State.SAFE)])
+            self._refuse(mask & np.isin(st, [int(State.FAULT), int(State.ESTOP)]))
+            self._set_state(ok, State.DISABLED, now, wall)
+        elif cmd == Nmt.CLEAR:
+            ok = mask & np.isin(st, [int(State.FAULT), int(State.SAFE), int(State.ESTOP)])
+            self._set_state(ok, State.DISABLED, now, wall)
+        elif cmd == Nmt.RESET:
+            self._refuse(estopped)  # e-stop survives a reset: only CLEAR releases it
+            if (mask & ~estopped).any():
+                self._reboot(mask & ~estopped, now, wall)
+
+    def _targets(self, node: int) -> np.ndarray:
+        return np.ones(self.n, dtype=bool) if node == 0 else (self.nodes == node)
+
+    def _refuse(self, mask: np.ndarray) -> None:
+        self.commands_refused[mask] += 1
+
+    def _count_invalid(self, mask: np.ndarray) -> None:
+        self.frames_invalid[mask] += 1
+
+    def _on_group(self, group: int, data: bytes, now: float) -> None:
+        slots = [self.col.get(4 * group + k + 1) for k in range(4)]
+        mine = [(k, i) for k, i in enumerate(slots) if i is not None]
+        if not mine:
+            return
+        try:
+            _, raws = GROUP_POS.decode_raw(data)
+        except InvalidFrame:
+            for _, i in mine:
+                self.frames_invalid[i] += 1
+            return
+        f = GROUP_POS.fields[0]
+        for k, i in mine:
+            self.frames_received[i] += 1
+            if raws[k] == f.keep:
+                continue  # keep the previous setpoint; not a new one for the watchdog
+            self._latch(i, raws[k] * f.scale, 0.0, 0.0, now)
+
+    def _on_pos_cmd(self, i: int, data: bytes, now: float) -> None:
+        try:
+            v = POS_CMD.decode(data)
+        except InvalidFrame:
+            self.frames_invalid[i] += 1
+            return
+        self.frames_received[i] += 1
+        self._latch(i, v["position"], v["velocity_ff"], v["torque_ff"], now)
+
+    def _latch(self, i: int, position: float, vff: float, tff: float, now: float) -> None:
+        if self.state[i] != int(State.ENABLED):
+            return  # setpoints only count while ENABLED; they never wake a module up
+        self.setpoint[i], self.velocity_ff[i], self.torque_ff[i] = position, vff, tff
+        self.fresh_setpoint[i] = True
+        self.last_setpoint[i] = now
+
+    def _on_config(self, i: int, data: bytes) -> None:
+        if len(data) != CONFIG_REQ.length or data[0] not in (int(ConfigOp.READ),
+                                                              int(ConfigOp.WRITE)):
+            self.frames_invalid[i] += 1
+            return
+        self.frames_received[i] += 1
+        op, address = data[0], int.from_bytes(data[1:3], "little")
+        reg = BY_ADDRESS.get(address)
+        if reg is None:
+            return self._config_reply(i, ConfigStatus.UNKNOWN_REGISTER, address, None)
+        status = ConfigStatus.OK
+        if op == ConfigOp.WRITE:
+            raw = CONFIG_REQ.decode_raw(data)[1][2]
+            if not reg.writable:
+                status = ConfigStatus.READ_ONLY
+            elif self.state[i] != int(State.DISABLED):
+                status = ConfigStatus.WRONG_STATE
+            elif not reg.field.valid(raw):
+                status = ConfigStatus.OUT_OF_RANGE
+            else:
+                self.config[reg.name][i] = reg.field.to_physical(raw)
+        self._config_reply(i, status, address, reg)
+
+    def _register_value(self, i: int, name: str) -> float:
+        counters = {"frames_received": self.frames_received, "frames_invalid": self.frames_invalid,
+                    "watchdog_trips": self.watchdog_trips,
+                    "commands_refused": self.commands_refused}
+        return float(counters[name][i]) if name in counters else float(self.config[name][i])
+
+    def _config_reply(self, i: int, status: ConfigStatus, address: int, reg) -> None:
+        fid = CONFIG_RSP.frame_id(int(self.nodes[i]))
+        if reg is None:
+            payload = CONFIG_RSP.encode(status=int(status), register=address, value_raw=0)
+        else:
+            value = self._register_value(i, reg.name)
+            payload = CONFIG_RSP.encode(status=int(status), register=address,
+                                        **{reg.name: value})
+        self.send(fid, payload)
+
+    # ------------------------------------------------------------------ SYNC
+    def _on_sync(self, data: bytes, now: float, wall: float) -> bool:
+        if len(data) != SYNC.length:
+            self._count_invalid(np.ones(self.n, dtype=bool))
+            return False
+        self.frames_received += 1
+        self.cycle = data[0]
+        self.syncs += 1
+        sensors = self.backend.sense()
+        if self.check(now, wall, sensors):
+            sensors = self.backend.sense()  # a trip has just changed the servo
+        self._send_feedback(sensors)
+        self._send_telemetry(sensors)
+        self.fresh_setpoint[:] = False
+        self._apply()  # then apply the latched setpoint
+        return True
+
+    def check(self, now: float, wall: float, sensors: Sensors | None = None) -> bool:
+        """Watchdog and over-temperature supervision (at every SYNC, and from `tick`).
+        Returns True if a module changed state."""
+        enabled = self.state == int(State.ENABLED)
+        idle = now - self.last_setpoint
+        expired = enabled & (idle * 1000.0 > self.config["watchdog_ms"] + 1e-9)
+        if expired.any():
+            self.watchdog_trips[expired] += 1
+            self._set_state(expired, State.SAFE, now, wall)
+            self.safe_watchdog[expired] = True
+            self.fault[expired] = int(FaultCode.WATCHDOG)
+            for i in np.flatnonzero(expired):
+                self._fault_frame(i, FaultCode.WATCHDOG, int(idle[i] * 1000))
+        temperature = (sensors or self.backend.sense()).motor_temperature
+        hot = (temperature > OVER_TEMPERATURE_C) & (self.state != int(State.FAULT)) \
+            & (self.state != int(State.ESTOP))
+        if hot.any():
+            self._set_state(hot, State.FAULT, now, wall)
+            self.fault[hot] = int(FaultCode.OVER_TEMPERATURE)
+            for i in np.flatnonzero(hot):
+                self._fault_frame(i, FaultCode.OVER_TEMPERATURE, int(temperature[i] * 100))
+        return bool(expired.any() or hot.any())
+
+    def status_bits(self, sensors) -> np.ndarray:
+        st = self.state
+        bits = np.where(st == int(State.ENABLED), int(Status.ENABLED), 0)
+        bits |= np.where(st == int(State.FAULT), int(Status.FAULT), 0)
+        bits |= np.where(self.safe_watchdog, int(Status.WATCHDOG), 0)
+        bits |= np.where(self.limited | (sensors.torque_saturated & (st == int(State.ENABLED))),
+                         int(Status.LIMIT), 0)
+        bits |= np.where(st == int(State.ESTOP), int(Status.ESTOP), 0)
+        bits |= np.where(~self.fresh_setpoint, int(Status.STALE), 0)
+        return bits
+
+    def _send_feedback(self, sensors) -> None:
+        deflection = sensors.motor_angle - sensors.output_angle
+        rec = np.empty(self.n, dtype=FEEDBACK.dtype)
+        rec["position"] = _FB_FIELDS["position"].to_raw_array(sensors.output_angle)
+        rec["deflection"] = _FB_FIELDS["deflection"].to_raw_array(deflection)
+        rec["torque"] = _FB_FIELDS["torque"].to_raw_array(self.config["spring_k"] * deflection)
+        rec["status"] = self.status_bits(sensors)
+        rec["cycle"] = self.cycle
+        payload = rec.tobytes()
+        base = FEEDBACK.base_id
+        for i, node in enumerate(self.nodes.tolist()):
+            self.send(base | node, payload[8 * i:8 * i + 8])
+
+    def _send_telemetry(self, sensors) -> None:
+        div = self.config["telemetry_divider"]
+        if not div.any():
+            return
+        due = (div > 0) & (self.syncs % np.maximum(div, 1) == 0)
+        for i in np.flatnonzero(due):
+            page = TelemetryPage(int(self.syncs // div[i]) % len(TelemetryPage))
+            values = {
+                TelemetryPage.VELOCITY: dict(output_velocity=sensors.output_velocity[i],
+                                             motor_velocity=sensors.motor_velocity[i]),
+                TelemetryPage.MOTOR_ANGLE: dict(motor_angle=sensors.motor_angle[i]),
+                TelemetryPage.TEMPERATURE: dict(motor_temperature=sensors.motor_temperature[i],
+                                                board_temperature=sensors.board_temperature[i]),
+                TelemetryPage.POWER: dict(voltage=sensors.voltage[i], current=sensors.current[i]),
+            }[page]
+            self.send(TELEMETRY.frame_id(int(self.nodes[i])),
+                      TELEMETRY.encode(page=int(page), cycle=self.cycle, **values))
+
+    # ------------------------------------------------------------------ time
+    def tick(self, now: float, wall: float, supervise: bool = False) -> None:
+        """Periodic duties: heartbeats on the wall clock; with `supervise` (realtime, where the
+        module clock runs between SYNCs) also the watchdog and temperature checks."""
+        if supervise:
+            self.check(now, wall)
+        due = wall >= self._next_heartbeat
+        for i in np.flatnonzero(due):
+            self._heartbeat(i, now)
+            self._next_heartbeat[i] = wall + self.config["heartbeat_ms"][i] / 1000.0
+
+    def next_duty(self) -> float:
+        """Wall time of the next heartbeat."""
+        return float(self._next_heartbeat.min())

@@ -1,0 +1,118 @@
+"""`SimulatedModules`: a robot's worth of simulated SEA modules served on a python-can bus.
+
+Two clocks, as DESIGN section 3 asks:
+- lockstep: physics advances exactly one control period (1 / rate) after each SYNC, so a run is
+  deterministic and as fast as the CPU allows; the module clock is simulated time.
+- realtime: physics follows the wall clock in physics_dt steps; the module clock is wall time.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import can
+
+from sea_modules.bus import open_bus
+
+from .backend import PhysicsBackend
+from .firmware import ModuleFirmware
+from .robots import RobotSpec, ideal_backend, robot
+
+MODES = ("lockstep", "realtime")
+
+
+class SimulatedModules:
+    def __init__(self, bus: can.BusABC | str, robot_spec: RobotSpec | str = "snake18", *,
+                 backend: PhysicsBackend | None = None, mode: str = "lockstep",
+                 rate: float = 100.0, physics_dt: float = 0.001, first_node: int = 1) -> None:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if not rate > 0:
+            raise ValueError(f"rate must be positive, got {rate!r}")
+        self.spec = robot(robot_spec) if isinstance(robot_spec, str) else robot_spec
+        self._own_bus = isinstance(bus, str)
+        self.bus = open_bus(bus) if isinstance(bus, str) else bus
+        self.backend = backend if backend is not None else ideal_backend(self.spec, physics_dt)
+        self.mode, self.rate, self.period = mode, rate, 1.0 / rate
+        self.physics_dt = physics_dt
+        nodes = range(first_node, first_node + self.spec.n_modules)
+        self.firmware = ModuleFirmware(nodes, self.backend, self._send)
+        self.frames_sent = 0
+        self.send_errors = 0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._t0 = 0.0
+        self.error: BaseException | None = None
+
+    @property
+    def nodes(self) -> range:
+        return range(int(self.firmware.nodes[0]), int(self.firmware.nodes[-1]) + 1)
+
+    def _send(self, arbitration_id: int, data: bytes) -> None:
+        try:
+            self.bus.send(can.Message(arbitration_id=arbitration_id, data=data,
+                                      is_extended_id=False))
+            self.frames_sent += 1
+        except can.CanError:
+            self.send_errors += 1  # a real module's frame would be lost too
+
+    def module_time(self) -> float:
+        if self.mode == "lockstep":
+            return self.backend.time
+        return time.perf_counter() - self._t0
+
+    # ------------------------------------------------------------------ running
+    def run(self, stop: threading.Event | None = None) -> None:
+        """Serve until `stop` (or `self.stop()`) is set."""
+        stop = stop or self._stop
+        fw = self.firmware
+        self._t0 = time.perf_counter()
+        fw.boot(self.module_time(), self._t0)
+        realtime = self.mode == "realtime"
+        while not stop.is_set() and not self._stop.is_set():
+            wall = time.perf_counter()
+            if realtime:
+                behind = (wall - self._t0) - self.backend.time
+                if behind >= self.physics_dt:
+                    self.backend.step(self.physics_dt * int(behind / self.physics_dt))
+            horizon = min(fw.next_duty(), wall + 0.05)
+            if realtime:
+                horizon = min(horizon, self._t0 + self.backend.time + self.physics_dt)
+            msg = self.bus.recv(timeout=max(0.0, horizon - time.perf_counter()))
+            wall = time.perf_counter()
+            if msg is not None and not msg.is_error_frame and not msg.is_remote_frame:
+                synced = fw.handle(msg.arbitration_id, bytes(msg.data), self.module_time(), wall,
+                                   extended=msg.is_extended_id or msg.is_fd)
+                if synced and not realtime:
+                    self.backend.step(self.period)
+            fw.tick(self.module_time(), wall, supervise=realtime)
+
+    def _run_guarded(self) -> None:
+        try:
+            self.run()
+        except BaseException as exc:  # surfaced by stop() and by tests
+            self.error = exc
+            raise
+
+    def start(self) -> "SimulatedModules":
+        """Serve in a background thread."""
+        self._thread = threading.Thread(target=self._run_guarded, daemon=True,
+                                        name=f"SimulatedModules[{self.spec.name}]")
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        if self._own_bus:
+            self.bus.shutdown()
+        if self.error is not None:
+            raise RuntimeError(f"simulated modules failed: {self.error!r}") from self.error
+
+    def __enter__(self) -> "SimulatedModules":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()

@@ -1,0 +1,36 @@
+"""Shared test set-up: hypothesis profiles, unique virtual channels, the simulated snake."""
+
+from __future__ import annotations
+
+import os
+import uuid
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+# CI: a fixed example sequence (a failure reproduces), still hundreds of examples per test
+settings.register_profile("ci", derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("dev", suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+@pytest.fixture
+def channel() -> str:
+    """A virtual bus spec no other test shares."""
+    return f"virtual:test-{uuid.uuid4().hex[:10]}"
+
+
+@pytest.fixture
+def snake(channel):
+    """18 simulated modules (lockstep, 100 Hz) and a ModuleGroup that has discovered them."""
+    from sea_modules import ModuleGroup
+    from sim.server import SimulatedModules
+
+    sim = SimulatedModules(channel, "snake18", rate=100.0).start()
+    group = ModuleGroup(channel, range(1, 19), feedback_timeout=0.2)
+    group.discover(strict=True)
+    try:
+        yield sim, group
+    finally:
+        group.close()
+        sim.stop()

@@ -1,0 +1,270 @@
+"""ModuleGroup against 18 simulated modules, in one process over python-can's virtual bus."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import can
+import numpy as np
+import pytest
+
+from sea_modules import ConfigError, FaultCode, ModuleGroup, State, StateError, Status
+from sea_modules.protocol import CONFIG_REQ, CONFIG_RSP, ConfigStatus, register
+
+K = 20.0  # the firmware's default spring constant, N m / rad
+N = 18
+
+
+def wave(t: float, amplitude: float = 0.5) -> np.ndarray:
+    return amplitude * min(1.0, t) * np.sin(2 * np.pi * 0.5 * t - np.linspace(0, 3 * np.pi, N))
+
+
+def drive(group: ModuleGroup, seconds: float, start: float = 0.0, rate: float = 100.0):
+    """Command the wave for `seconds`; returns (setpoints, feedback) per cycle."""
+    out = []
+    for c in range(int(seconds * rate)):
+        sp = wave(start + c / rate)
+        out.append((sp, group.cycle(sp)))
+    return out
+
+
+def raw_bus(channel: str) -> can.BusABC:
+    return can.Bus(interface="virtual", channel=channel.split(":", 1)[1])
+
+
+def send_raw(bus: can.BusABC, arbitration_id: int, data: bytes) -> None:
+    bus.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False))
+
+
+def test_discovery_reports_missing_and_unexpected(snake, channel):
+    _, group = snake
+    found = group.discover()
+    assert found.ok and sorted(found.found) == list(range(1, 19))
+    assert all(hb.state == State.DISABLED and hb.protocol_version == 1
+               for hb in found.found.values())
+    with ModuleGroup(channel, range(1, 20)) as wider, ModuleGroup(channel, range(1, 18)) as fewer:
+        w = wider.discover(0.3)
+        assert w.missing == (19,) and not w.ok
+        f = fewer.discover(0.3, full=True)
+        assert f.unexpected == (18,) and f.missing == ()
+
+
+def test_sine_is_tracked_with_torque_consistent_with_k(snake):
+    sim, group = snake
+    group.enable()
+    history = drive(group, 3.0)
+    assert all(fb.all_fresh for _, fb in history)
+    lag = np.array([fb.position - sp for (sp, _), (_, fb) in zip(history[100:], history[101:])])
+    assert np.sqrt(np.mean(lag ** 2)) < 0.01  # tracks the previous cycle's setpoint
+    assert np.ptp([fb.position[0] for _, fb in history[100:]]) > 0.9  # it really moves
+    for _, fb in history:
+        # torque = k x deflection, within the fields' quantisation (1e-3 N m, 2e-5 rad)
+        assert np.all(np.abs(fb.torque - K * fb.deflection) <= 0.5e-3 + K * 1e-5 + 1e-9)
+        assert np.allclose(fb.motor_position, fb.position + fb.deflection)
+        assert np.all(fb.has(Status.ENABLED)) and not np.any(fb.has(Status.STALE))
+    # a steady load deflects each spring by tau / k, and the modules report the load
+    load = np.linspace(-3.0, 3.0, N)
+    sim.backend.external_torque[:] = load
+    hold = np.zeros(N)
+    for _ in range(100):
+        fb = group.cycle(hold)
+    assert fb.deflection == pytest.approx(-load / K, abs=2e-4)
+    assert fb.torque == pytest.approx(-load, abs=5e-3)
+    # the motor side holds the setpoint; the output gives way by the spring's deflection
+    assert fb.motor_position == pytest.approx(hold, abs=2e-4)
+
+
+def test_watchdog_expiry_goes_safe_and_says_so(snake):
+    _, group = snake
+    group.enable()
+    drive(group, 1.2)
+    assert group.faults() == []
+    held = group.cycle(None)  # SYNC with no setpoint: 10 ms of module time each
+    positions = [held.position]
+    for _ in range(8):
+        fb = group.cycle(None)
+        positions.append(fb.position)
+    assert np.all(fb.has(Status.WATCHDOG)) and not np.any(fb.has(Status.ENABLED))
+    assert np.all(fb.has(Status.STALE))
+    events = group.faults()
+    assert sorted(e.node for e in events) == list(range(1, 19))
+    assert all(e.code == FaultCode.WATCHDOG and e.state == State.SAFE and 50 < e.detail <= 70
+               for e in events)
+    group.wait_for_state(State.SAFE)
+    assert group.read(3, "watchdog_trips") == 1
+    # damped hold (the default safe mode): the joints stay where the watchdog caught them
+    for _ in range(50):
+        fb = group.cycle(wave(5.0))
+    assert fb.position == pytest.approx(positions[0], abs=0.1)
+    with pytest.raises(StateError, match="SAFE"):
+        group.enable()  # SAFE needs an explicit disable or clear first
+    group.clear()
+    group.enable()
+    assert np.all(group.cycle(np.zeros(N)).has(Status.ENABLED))
+
+
+def test_estop_latches_until_clear_and_never_resumes_by_itself(snake):
+    _, group = snake
+    group.enable()
+    drive(group, 1.5)
+    group.estop(wait=True)
+    frozen = group.cycle(None).position
+    assert all(e.code == FaultCode.ESTOP for e in group.faults())
+    for attempt in (group.enable, lambda: group.reset(timeout=0.2)):
+        with pytest.raises(StateError, match="ESTOP"):
+            attempt()
+    history = drive(group, 1.0, start=3.0)  # setpoints keep coming: nothing may move
+    for _, fb in history:
+        assert np.all(fb.has(Status.ESTOP)) and not np.any(fb.has(Status.ENABLED))
+    # limp, and nothing pushes: the joints coast to a stop near where e-stop caught them
+    assert history[-1][1].position == pytest.approx(frozen, abs=0.05)
+    assert group.read(1, "commands_refused") >= 2
+    group.clear()
+    assert set(group.states.values()) == {State.DISABLED}  # cleared, not moving
+    fb = drive(group, 0.5, start=3.0)[-1][1]
+    assert fb.position == pytest.approx(frozen, abs=0.05)
+    assert not np.any(fb.has(Status.ENABLED) | fb.has(Status.ESTOP))
+
+
+def test_invalid_frames_are_counted_and_change_nothing(snake, channel):
+    _, group = snake
+    group.enable()
+    fb = drive(group, 1.2)[-1][1]
+    sp = fb.position.copy()
+    for _ in range(5):
+        before = group.cycle(sp)
+    invalid = np.array(list(group.read_all("frames_invalid").values()))
+    bad = raw_bus(channel)
+    try:
+        send_raw(bad, 0x100, b"\x10\x27\x10\x27")  # GROUP_POS, 4 bytes: nodes 1-4
+        send_raw(bad, 0x080 | 0, b"\x01\x02")  # SYNC with 2 bytes: everyone
+        send_raw(bad, 0x300 | 5, bytes(8))  # function 6 is not in protocol v1: node 5
+        send_raw(bad, 0x000, bytes([9, 7]))  # NMT command 9 for node 7
+        send_raw(bad, 0x200 | 8, (2 ** 31 - 1).to_bytes(4, "little") + bytes(4))  # 2147 rad
+        send_raw(bad, 0x600 | 9, bytes([7, 0x10, 0, 0, 0, 0, 0, 0]))  # CONFIG op 7
+        send_raw(bad, 0x181, bytes(3))  # a short "FEEDBACK" seen by the host
+        for _ in range(20):
+            after = group.cycle(sp)
+    finally:
+        bad.shutdown()
+    expected = np.zeros(N, dtype=int)
+    expected[[0, 1, 2, 3]] += 1
+    expected += 1
+    expected[[4, 6, 7, 8]] += 1
+    counts = np.array(list(group.read_all("frames_invalid").values()))
+    assert (counts - invalid).tolist() == expected.tolist()
+    assert after.position == pytest.approx(before.position, abs=2e-3)  # nobody moved
+    assert set(group.states.values()) == {State.ENABLED}
+    assert group.counters().invalid_frames >= 1
+
+
+def test_configuration_reads_back_and_refusals_are_clear(snake, channel):
+    _, group = snake
+    written = group.configure({"spring_k": 25.0, "watchdog_ms": 80,
+                               "position_max": np.linspace(1.0, 1.5, N)})
+    assert written[18] == {"spring_k": 25.0, "watchdog_ms": 80, "position_max": 1.5}
+    assert group.read(7, "spring_k") == 25.0
+    with pytest.raises(ValueError, match="watchdog_ms"):
+        group.configure({"watchdog_ms": 1})  # below the register's range: caught here
+    with pytest.raises(ConfigError, match="read-only"):
+        group.write(1, "serial_number", 3)
+    # a module refuses an out-of-range value that a careless host sends anyway
+    reg = register("watchdog_ms")
+    rsp = group._transact([(2, 2, reg, 1)], None)[0]
+    assert rsp["status"] == ConfigStatus.OUT_OF_RANGE and rsp["watchdog_ms"] == 80
+    # unknown register
+    bad = raw_bus(channel)
+    try:
+        listener = raw_bus(channel)
+        send_raw(bad, CONFIG_REQ.frame_id(4), bytes([1, 0x99, 0x09, 0, 0, 0, 0, 0]))
+        msg = listener.recv(1.0)
+        while msg.arbitration_id != CONFIG_RSP.frame_id(4):
+            msg = listener.recv(1.0)
+        assert CONFIG_RSP.decode(bytes(msg.data))["status"] == ConfigStatus.UNKNOWN_REGISTER
+        listener.shutdown()
+    finally:
+        bad.shutdown()
+    group.enable()
+    with pytest.raises(ConfigError, match="WRONG_STATE"):
+        group.write(5, "spring_k", 30.0)
+    assert group.read(5, "spring_k") == 25.0
+    # the torque the modules report follows the configured constant
+    group.cycle(np.zeros(N))
+    fb = drive(group, 0.5)[-1][1]
+    assert np.all(np.abs(fb.torque - 25.0 * fb.deflection) <= 1e-3)
+
+
+def test_reset_restores_power_on_configuration(snake):
+    _, group = snake
+    group.write(3, "spring_k", 40.0)
+    group.reset([3])
+    assert group.heartbeats()[3].state == State.DISABLED
+    assert group.read(3, "spring_k") == K
+    assert group.read(4, "spring_k") == K
+
+
+def test_a_silent_module_is_marked_missing(channel):
+    from sim.server import SimulatedModules
+
+    with SimulatedModules(channel, "snake18"):
+        with ModuleGroup(channel, range(1, 20), feedback_timeout=0.05) as group:
+            group.discover()
+            group.enable(range(1, 19))
+            for _ in range(3):
+                fb = group.cycle(np.zeros(19))
+            assert fb.fresh.tolist() == [True] * 18 + [False]
+            c = group.counters()
+            assert c.consecutive_missing.tolist() == [0] * 18 + [3]
+            assert c.missing_feedback[18] == 3
+
+
+def test_telemetry_pages_carry_the_motor_angle(snake):
+    _, group = snake
+    group.configure({"telemetry_divider": 1})
+    group.enable()
+    drive(group, 1.0)
+    for _ in range(40):  # hold still: the four pages rotate, one per SYNC
+        fb = group.cycle(wave(1.0))
+    t = group.telemetry(6)
+    assert t["motor_angle"] == pytest.approx(fb.motor_position[5], abs=2e-3)
+    assert {"output_velocity", "motor_temperature", "voltage"} <= set(t)
+
+
+def test_one_receive_path_loses_nothing_under_concurrent_use(snake):
+    """Configuration reads from another thread while the control loop runs."""
+    _, group = snake
+    group.enable()
+    reads, errors = [], []
+
+    def reader():
+        try:
+            for _ in range(30):
+                reads.append(group.read_all("frames_received"))
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    t = threading.Thread(target=reader)
+    t.start()
+    history = drive(group, 2.0)
+    t.join(10)
+    assert not errors and len(reads) == 30 and all(len(r) == N for r in reads)
+    assert all(fb.all_fresh for _, fb in history)
+    c = group.counters()
+    assert c.stale_feedback == 0 and c.duplicate_feedback == 0 and c.missing_feedback.sum() == 0
+
+
+def test_bad_arguments_fail_clearly(snake):
+    _, group = snake
+    with pytest.raises(ValueError, match=r"shape \(18,\)"):
+        group.cycle(np.zeros(5))
+    with pytest.raises(ValueError, match="not in this group"):
+        group.enable([40])
+    with pytest.raises(KeyError, match="unknown register 'spring'"):
+        group.read(1, "spring")
+    with pytest.raises(ValueError, match="distinct"):
+        ModuleGroup(group.bus, [1, 1])
+    assert math.isnan(np.nan)  # NaN setpoints mean keep, never an error:
+    group.enable()
+    fb = group.cycle(np.full(N, np.nan))
+    assert fb.all_fresh and np.all(fb.has(Status.STALE))

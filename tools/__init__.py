@@ -1,0 +1,1 @@
+"""Command line, experiments and log tools (may import every other package)."""
