@@ -117,7 +117,10 @@ def estop(args: argparse.Namespace) -> int:
     with ModuleGroup(args.bus, ALL_NODES) as group:
         found = group.discover(0.3, full=True).found
         group.estop()
-        time.sleep(0.05)
+        try:
+            group.wait_for_state(State.ESTOP, found, timeout=1.0)
+        except StateError:
+            pass  # reported below, node by node
         states = {n: s for n, s in group.states.items() if n in found}
     latched = [n for n, s in states.items() if s == State.ESTOP]
     _emit(args, {"latched": latched, "heard": sorted(found)},

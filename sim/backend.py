@@ -145,6 +145,10 @@ class IdealBackend(PhysicsBackend):
             u = theta_m + load
             x0, x1 = theta_o, omega_o
             theta_o, omega_o = p00 * x0 + p01 * x1 + g0 * u, p10 * x0 + p11 * x1 + g1 * u
+            # an output that outran the limit back-drives the motor (spring torque <= limit)
+            held = np.clip(theta_m, theta_o - reach, theta_o + reach)
+            saturated |= held != theta_m
+            theta_m = held
             if any_limp:
                 theta_o, omega_o, theta_m = self._limp(limp, h, x0, x1, theta_o, omega_o,
                                                        theta_m)

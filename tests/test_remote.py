@@ -1,0 +1,117 @@
+"""Across processes: a python-can-remote hub on 127.0.0.1, `sea sim` in a subprocess, and
+ModuleGroup (and `sea bus`) driving the modules through the hub."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from sea_modules import ModuleGroup, State, Status
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for_port(port: int, proc: subprocess.Popen, timeout: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise RuntimeError(f"hub exited early: {proc.stderr.read()}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return
+        except OSError:
+            time.sleep(0.05)
+    raise TimeoutError(f"nothing listening on 127.0.0.1:{port}")
+
+
+@pytest.fixture
+def hub():
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p", str(port),
+         "-i", "virtual", "-c", f"hub-{port}"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_port(port, proc)
+        yield f"remote:ws://127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def sea(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tools.cli", *args], capture_output=True,
+                          text=True, timeout=60, **kw)
+
+
+def test_sea_sim_in_a_subprocess_driven_through_the_hub(hub):
+    sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus", hub,
+                            "--robot", "snake18", "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        ready = sim.stdout.readline()
+        assert "serving 18 modules" in ready, ready + sim.stderr.read()
+        scan = sea("bus", "scan", "--bus", hub, "--json")
+        assert scan.returncode == 0, scan.stderr
+        rows = json.loads(scan.stdout)
+        assert [r["node"] for r in rows] == list(range(1, 19))
+        assert {r["state"] for r in rows} == {"DISABLED"} and rows[0]["serial"] == 0x5EA00001
+
+        with ModuleGroup(hub, range(1, 19), feedback_timeout=0.5) as group:
+            assert group.discover(1.0).ok
+            group.configure({"watchdog_ms": 200})
+            group.enable()
+            target = 0.3 * np.sin(np.linspace(0, np.pi, 18))
+            for c in range(60):
+                fb = group.cycle(target * min(1.0, c / 20))
+            assert fb.all_fresh and np.all(fb.has(Status.ENABLED))
+            assert fb.position == pytest.approx(target, abs=0.01)
+            assert np.all(np.abs(fb.torque - 20.0 * fb.deflection) <= 1e-3)
+            group.disable()
+            assert set(group.states.values()) == {State.DISABLED}
+            assert group.counters().missing_feedback.sum() == 0
+
+        got = sea("bus", "config", "get", "--bus", hub, "--node", "4", "watchdog_ms")
+        assert got.returncode == 0 and "watchdog_ms = 200" in got.stdout, got.stderr
+        refused = sea("bus", "config", "set", "--bus", hub, "--node", "4", "watchdog_ms", "1")
+        assert refused.returncode == 2 and "watchdog_ms" in refused.stderr
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        out, err = sim.communicate(timeout=15)
+    assert sim.returncode == 0, err
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["syncs"] >= 60 and summary["frames_sent"] > 60 * 18
+    assert summary["simulated_time"] == pytest.approx(summary["syncs"] / 100.0)
+
+
+def test_bus_estop_and_clear_from_the_command_line(hub):
+    sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus", hub,
+                            "--robot", "hexapod12", "--mode", "realtime"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env={**os.environ})
+    try:
+        assert "serving 12 modules" in sim.stdout.readline()
+        stop = sea("bus", "estop", "--bus", hub, "--json")
+        assert stop.returncode == 0, stop.stderr
+        assert json.loads(stop.stdout)["latched"] == list(range(1, 13))
+        nodes = [a for n in range(1, 13) for a in ("--node", str(n))]
+        cleared = sea("bus", "clear", "--bus", hub, *nodes)
+        assert cleared.returncode == 0, cleared.stderr
+        scan = json.loads(sea("bus", "scan", "--bus", hub, "--json").stdout)
+        assert {r["state"] for r in scan} == {"DISABLED"}
+    finally:
+        sim.send_signal(signal.SIGINT)
+        sim.communicate(timeout=15)
+    assert sim.returncode == 0
