@@ -53,10 +53,23 @@ class DiscoveryError(DriverError):
         self.discovery = discovery
 
 
-_FB = FEEDBACK.dtype
-_FB_FIELDS = {f.name: f for f in FEEDBACK.fields}
+_FB_VALUES = [FEEDBACK.field(name) for name in ("position", "deflection", "torque")]
+_FB_SCALE = np.array([f.scale for f in _FB_VALUES])
+_FB_LO = np.array([f.lo for f in _FB_VALUES])
+_FB_HI = np.array([f.hi for f in _FB_VALUES])
+_FB_STATUS_MAX = FEEDBACK.field("status").hi
+assert [f.type for f in FEEDBACK.fields] == ["i16", "i16", "i16", "u8", "u8"]
 _GP_FIELD = GROUP_POS.fields[0]
 _KEEP = _GP_FIELD.keep
+
+
+def decode_feedback(raw: bytes, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Decode n FEEDBACK payloads laid end to end in one pass: returns (values (n, 3) of
+    position, deflection, torque in SI units; status bytes (n,); valid mask (n,))."""
+    ints = np.frombuffer(raw, dtype="<i2", count=4 * n).reshape(n, 4)[:, :3]
+    status = np.frombuffer(raw, dtype=np.uint8)[6::8]
+    valid = ((ints >= _FB_LO) & (ints <= _FB_HI)).all(axis=1) & (status <= _FB_STATUS_MAX)
+    return ints * _FB_SCALE, status, valid
 
 
 class ModuleGroup:
@@ -99,7 +112,7 @@ class ModuleGroup:
         self._fb_count = 0
         self._fb_last_time = 0.0
         # last good values, returned for modules with no fresh feedback
-        self._last = {k: np.zeros(n) for k in ("position", "deflection", "torque")}
+        self._last_values = np.zeros((n, 3))  # position, deflection, torque
         self._last_status = np.zeros(n, dtype=np.uint8)
         self._cycle = 0
         # everything else the receiver learns
@@ -302,24 +315,21 @@ class ModuleGroup:
                 return self._finish_cycle(got, raw, t_sync, last)
 
     def _finish_cycle(self, got: np.ndarray, raw: bytes, t_sync: float, t_last: float) -> Feedback:
-        """Decode the batch (one numpy call), validate, update counters (under _lock)."""
-        arr = np.frombuffer(raw, dtype=_FB)
-        fresh = got.copy()
-        for name in ("position", "deflection", "torque", "status"):
-            fresh &= _FB_FIELDS[name].valid_array(arr[name])
+        """Decode the batch (one numpy pass), validate, update counters (under _lock)."""
+        values, status, valid = decode_feedback(raw, self.n)
+        fresh = got & valid
         c = self._counters
-        c.invalid_frames += int((got & ~fresh).sum())
+        c.invalid_frames += int((got & ~valid).sum())
         c.cycles += 1
         c.missing_feedback += ~fresh
         c.consecutive_missing[fresh] = 0
         c.consecutive_missing[~fresh] += 1
-        for name in ("position", "deflection", "torque"):
-            self._last[name][fresh] = _FB_FIELDS[name].to_physical_array(arr[name])[fresh]
-        self._last_status[fresh] = arr["status"][fresh]
-        pos, defl = self._last["position"].copy(), self._last["deflection"].copy()
+        self._last_values[fresh] = values[fresh]
+        self._last_status[fresh] = status[fresh]
+        pos, defl, torque = self._last_values.T.copy()
         return Feedback(
             cycle=self._cycle, timestamp=t_sync, latency=t_last - t_sync, position=pos,
-            deflection=defl, motor_position=pos + defl, torque=self._last["torque"].copy(),
+            deflection=defl, motor_position=pos + defl, torque=torque,
             status=self._last_status.copy(), fresh=fresh,
         )
 

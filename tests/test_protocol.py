@@ -100,6 +100,13 @@ def test_codec_agrees_with_cantools(spec, selector, fields, data):
     for name, v in decoded.items():
         assert _same(v, theirs[name], by_name[name]), (name, v, theirs[name])
 
+    # the generated positional codec is the same codec
+    if spec.mux is None:
+        order = [f.name for f in spec.fields if not f.name.startswith("_")]
+        assert spec.pack(*[values[n] for n in order]) == ours
+        fast = dict(zip(order, spec.unpack(ours)))
+        assert all(_same(fast[n], theirs[n], by_name[n]) for n in order)
+
     # the physical value survives, saturated at the field's limits and quantised to its scale
     for name, v in values.items():
         f = by_name[name]
@@ -174,3 +181,10 @@ def test_candump_log_decodes_with_cantools(tmp_path):
                    "HEARTBEAT_18(", "CONFIG_RSP_3(", "spring_k: 20.0 N.m/rad"):
         assert needle in out, needle
     assert "Unknown frame id" not in out
+
+
+def test_protocol_doc_tables_are_generated_from_the_table():
+    from sea_modules.protocol import doc
+
+    assert doc.render(doc.DOC.read_text()) == doc.DOC.read_text(), \
+        "run: python -m sea_modules.protocol.doc"
