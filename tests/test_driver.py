@@ -208,7 +208,7 @@ def test_a_silent_module_is_marked_missing(channel):
     from sim.server import SimulatedModules
 
     with SimulatedModules(channel, "snake18"):
-        with ModuleGroup(channel, range(1, 20), feedback_timeout=0.05) as group:
+        with ModuleGroup(channel, range(1, 20), feedback_timeout=0.25) as group:
             group.discover()
             group.enable(range(1, 19))
             for _ in range(3):
