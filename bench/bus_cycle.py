@@ -20,6 +20,7 @@ import json
 import platform
 import threading
 import time
+import timeit
 import uuid
 
 import can
@@ -35,14 +36,10 @@ from sim.server import SimulatedModules
 N = 18
 
 
-def per_call_us(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(5):
-        t = time.perf_counter()
-        for _ in range(repeat):
-            fn()
-        best = min(best, (time.perf_counter() - t) / repeat * 1e6)
-    return best
+def per_call_us(stmt: str, ns: dict, repeat: int) -> float:
+    """Best of 5 of `repeat` runs of `stmt` (compiled inline by timeit: no call overhead)."""
+    timer = timeit.Timer(stmt, globals=ns)
+    return min(timer.repeat(5, repeat)) / repeat * 1e6
 
 
 def codec(repeat: int = 20000) -> dict:
@@ -51,16 +48,17 @@ def codec(repeat: int = 20000) -> dict:
     values = dict(position=0.1234, deflection=0.01, torque=0.2, status=5, cycle=7)
     payload = FEEDBACK.encode(**values)
     batch = payload * N
-    args = tuple(values.values())
+    ns = dict(pack=FEEDBACK.pack, unpack=FEEDBACK.unpack, encode=FEEDBACK.encode,
+              decode=FEEDBACK.decode, batch_decode=decode_feedback, values=values,
+              payload=payload, batch=batch, N=N, msg=msg)
     out = {
-        "ours_encode_us": per_call_us(lambda: FEEDBACK.pack(*args), repeat),
-        "ours_decode_us": per_call_us(lambda: FEEDBACK.unpack(payload), repeat),
-        "ours_checked_encode_us": per_call_us(lambda: FEEDBACK.encode(**values), repeat),
-        "ours_checked_decode_us": per_call_us(lambda: FEEDBACK.decode(payload), repeat),
-        "ours_batch_decode_per_frame_us":
-            per_call_us(lambda: decode_feedback(batch, N), repeat) / N,
-        "cantools_encode_us": per_call_us(lambda: msg.encode(values), repeat // 4),
-        "cantools_decode_us": per_call_us(lambda: msg.decode(payload), repeat // 4),
+        "ours_encode_us": per_call_us("pack(0.1234, 0.01, 0.2, 5, 7)", ns, repeat),
+        "ours_decode_us": per_call_us("unpack(payload)", ns, repeat),
+        "ours_checked_encode_us": per_call_us("encode(**values)", ns, repeat),
+        "ours_checked_decode_us": per_call_us("decode(payload)", ns, repeat),
+        "ours_batch_decode_per_frame_us": per_call_us("batch_decode(batch, N)", ns, repeat) / N,
+        "cantools_encode_us": per_call_us("msg.encode(values)", ns, repeat // 4),
+        "cantools_decode_us": per_call_us("msg.decode(payload)", ns, repeat // 4),
     }
     out["encode_speedup"] = out["cantools_encode_us"] / out["ours_encode_us"]
     out["decode_speedup"] = out["cantools_decode_us"] / out["ours_decode_us"]
