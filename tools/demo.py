@@ -73,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
                 latency.append(fb.latency)
                 fresh += int(fb.all_fresh)
                 torque_err.append(np.abs(fb.torque - k * fb.deflection).max())
-                if previous is not None and c > args.rate:  # the setpoint of the last cycle
+                settled = min(args.rate, steps // 2)  # after the ramp-in (or half a short run)
+                if previous is not None and c > settled:  # against the last cycle's setpoint
                     err.append(fb.position - previous)
                 previous = setpoint
             wall = time.perf_counter() - t_start
