@@ -48,7 +48,6 @@ class ModuleFirmware:
         self.frames_received = np.zeros(self.n, dtype=np.int64)
         self.watchdog_trips = np.zeros(self.n, dtype=np.int64)
         self.commands_refused = np.zeros(self.n, dtype=np.int64)
-        self.booted = False
 
     # ------------------------------------------------------------------ power-on and reset
     def _power_on(self, mask: np.ndarray, now: float) -> None:
@@ -80,7 +79,6 @@ class ModuleFirmware:
         """Power on every module: boot-up frame (state BOOT), then DISABLED."""
         everyone = np.ones(self.n, dtype=bool)
         self._reboot(everyone, now, wall)
-        self.booted = True
 
     def _reboot(self, mask: np.ndarray, now: float, wall: float) -> None:
         self._power_on(mask, now)

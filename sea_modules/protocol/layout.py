@@ -109,22 +109,6 @@ class Field:
             raw[nan] = self.keep
         return raw.astype(np.int64)
 
-    def to_physical_array(self, raw: np.ndarray) -> np.ndarray:
-        """Vectorised `to_physical` (keep -> NaN)."""
-        out = np.asarray(raw, dtype=float) * self.scale
-        if self.keep is not None:
-            out[np.asarray(raw) == self.keep] = np.nan
-        return out
-
-    def valid_array(self, raw: np.ndarray) -> np.ndarray:
-        raw = np.asarray(raw)
-        ok = (raw >= self.lo) & (raw <= self.hi)
-        if self.keep is not None:
-            ok |= raw == self.keep
-        if self.choices is not None:
-            ok &= np.isin(raw, list(self.choices))
-        return ok
-
     def valid(self, raw: int) -> bool:
         if self.keep is not None and raw == self.keep:
             return True
