@@ -66,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
             steps = int(round(args.duration * args.rate))
             err, torque_err, latency, fresh = [], [], [], 0
             previous = None
+            settled = min(args.rate, steps // 2)  # after the ramp-in (or half a short run)
             t_start = time.perf_counter()
             for c in range(steps):
                 setpoint = test_wave(c / args.rate, spec.n_modules, args.amplitude)
@@ -73,7 +74,6 @@ def run(args: argparse.Namespace) -> int:
                 latency.append(fb.latency)
                 fresh += int(fb.all_fresh)
                 torque_err.append(np.abs(fb.torque - k * fb.deflection).max())
-                settled = min(args.rate, steps // 2)  # after the ramp-in (or half a short run)
                 if previous is not None and c > settled:  # against the last cycle's setpoint
                     err.append(fb.position - previous)
                 previous = setpoint

@@ -55,12 +55,12 @@ def tables() -> str:
                 "|---|---|---|---|---|---|---|---|"]
         rows, offset = _rows(spec.fields, 0)
         out += rows
-        if spec.mux is not None and spec.name != "CONFIG_REQ" and spec.name != "CONFIG_RSP":
-            for key, tail in spec.mux.cases.items():
-                out += _rows(tail, offset, f"{spec.mux.selector} {int(key)}")[0]
-        elif spec.mux is not None:
+        if spec.mux is not None and spec.mux.default is not None:  # register-valued frames
             out.append(f"| | {offset}..{offset + 3} | value | per register | | | "
                        "| see the register table |")
+        elif spec.mux is not None:
+            for key, tail in spec.mux.cases.items():
+                out += _rows(tail, offset, f"{spec.mux.selector} {int(key)}")[0]
         out.append("")
     out += ["### Registers", "",
             "| address | name | type | scale | unit | accepted range | power-on | access | "

@@ -239,22 +239,24 @@ class FrameSpec:
         }
 
     # --- generated positional codecs (non-multiplexed frames) --------------------------------
+    def _generated(self, which: str):
+        if which not in self._structs:
+            self._structs["pack"], self._structs["unpack"] = _generate_codec(self)
+        return self._structs[which]
+
     @property
     def pack(self):
         """`pack(*values)`: physical values in field order (reserved fields left out) -> bytes.
         Generated from the table as straight-line code: same rounding and saturation as
-        `encode`, about 20 times faster than cantools' encode."""
-        if "pack" not in self._structs:
-            self._structs["pack"], self._structs["unpack"] = _generate_codec(self)
-        return self._structs["pack"]
+        `encode` (choice fields are not checked), about 17 times faster than cantools' encode
+        (BENCHMARKS.md)."""
+        return self._generated("pack")
 
     @property
     def unpack(self):
         """`unpack(data)` -> tuple of physical values in field order, no range checks (use
         `decode` where a frame must be validated). Assumes len(data) == length."""
-        if "unpack" not in self._structs:
-            self._structs["pack"], self._structs["unpack"] = _generate_codec(self)
-        return self._structs["unpack"]
+        return self._generated("unpack")
 
     # --- batch codec (numpy), for the hot path -----------------------------------------------
     @property
