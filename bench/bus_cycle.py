@@ -48,12 +48,15 @@ def codec(repeat: int = 20000) -> dict:
     values = dict(position=0.1234, deflection=0.01, torque=0.2, status=5, cycle=7)
     payload = FEEDBACK.encode(**values)
     batch = payload * N
-    ns = dict(pack=FEEDBACK.pack, unpack=FEEDBACK.unpack, encode=FEEDBACK.encode,
+    struct_ = FEEDBACK._structs["head"]
+    ns = dict(bare_pack=struct_.pack, bare_unpack=struct_.unpack, pack=FEEDBACK.pack, unpack=FEEDBACK.unpack, encode=FEEDBACK.encode,
               decode=FEEDBACK.decode, batch_decode=decode_feedback, values=values,
               payload=payload, batch=batch, N=N, msg=msg)
     out = {
         "ours_encode_us": per_call_us("pack(0.1234, 0.01, 0.2, 5, 7)", ns, repeat),
         "ours_decode_us": per_call_us("unpack(payload)", ns, repeat),
+        "bare_struct_pack_us": per_call_us("bare_pack(1234, 500, 200, 5, 7)", ns, repeat),
+        "bare_struct_unpack_us": per_call_us("bare_unpack(payload)", ns, repeat),
         "ours_checked_encode_us": per_call_us("encode(**values)", ns, repeat),
         "ours_checked_decode_us": per_call_us("decode(payload)", ns, repeat),
         "ours_batch_decode_per_frame_us": per_call_us("batch_decode(batch, N)", ns, repeat) / N,
@@ -62,6 +65,8 @@ def codec(repeat: int = 20000) -> dict:
     }
     out["encode_speedup"] = out["cantools_encode_us"] / out["ours_encode_us"]
     out["decode_speedup"] = out["cantools_decode_us"] / out["ours_decode_us"]
+    out["floor_encode_speedup"] = out["cantools_encode_us"] / out["bare_struct_pack_us"]
+    out["floor_decode_speedup"] = out["cantools_decode_us"] / out["bare_struct_unpack_us"]
     out["batch_decode_speedup"] = out["cantools_decode_us"] / out["ours_batch_decode_per_frame_us"]
     return out
 
@@ -183,6 +188,9 @@ def main() -> None:
           f"{c['cantools_decode_us']:.2f} us")
     print(f"  speed-up: encode x{c['encode_speedup']:.1f}, decode x{c['decode_speedup']:.1f}, "
           f"batch decode x{c['batch_decode_speedup']:.0f}")
+    print(f"  floor (bare struct.pack / unpack, no scaling or saturation): "
+          f"{c['bare_struct_pack_us']:.3f} / {c['bare_struct_unpack_us']:.3f} us, "
+          f"x{c['floor_encode_speedup']:.0f} / x{c['floor_decode_speedup']:.0f}")
     print(f"raw python-can round trip of 24 frames (baseline): p50 {base['wall_us_p50']:.0f} us,"
           f" p99 {base['wall_us_p99']:.0f} us")
     print(f"cycle() with 18 simulated modules: wall p50 {cyc['wall_us_p50']:.0f} us, p99 "

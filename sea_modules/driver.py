@@ -238,20 +238,30 @@ class ModuleGroup:
 
     # ------------------------------------------------------------------ send path
     def _send(self, arbitration_id: int, data: bytes, strict: bool = True) -> bool:
-        msg = can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
+        return self._send_frames([(arbitration_id, data)], strict)
+
+    def _send_frames(self, frames: list[tuple[int, bytes]], strict: bool = True) -> bool:
+        """Send frames in order under one lock. A failure is counted; with `strict` it raises
+        DriverError, otherwise the rest are still sent and False is returned."""
+        sent, failed, error = 0, 0, None
         with self._send_lock:
-            try:
-                self.bus.send(msg, timeout=0.01)
-            except can.CanError as exc:
-                self.last_bus_error = exc
-                with self._lock:
-                    self._counters.bus_errors += 1
-                if strict:
-                    raise DriverError(f"send of 0x{arbitration_id:03X} failed: {exc}") from exc
-                return False
+            for arbitration_id, data in frames:
+                try:
+                    self.bus.send(can.Message(arbitration_id=arbitration_id, data=data,
+                                              is_extended_id=False), timeout=0.01)
+                    sent += 1
+                except can.CanError as exc:
+                    self.last_bus_error = error = exc
+                    failed += 1
+                    if strict:
+                        raise_id = arbitration_id
+                        break
         with self._lock:
-            self._counters.frames_sent += 1
-        return True
+            self._counters.frames_sent += sent
+            self._counters.bus_errors += failed
+        if error is not None and strict:
+            raise DriverError(f"send of 0x{raise_id:03X} failed: {error}") from error
+        return error is None
 
     # ------------------------------------------------------------------ control cycle
     def _setpoint_frames(self, setpoints: np.ndarray) -> list[tuple[int, bytes]]:
@@ -297,8 +307,7 @@ class ModuleGroup:
                 self._fb_got[:] = False
                 self._fb_count = 0
                 self._collecting = True
-            for fid, data in frames:
-                self._send(fid, data, strict=False)
+            self._send_frames(frames, strict=False)
             t_sync = time.perf_counter()
             self._send(SYNC.frame_id(), bytes([self._wire_cycle]), strict=False)
             deadline = t_sync + wait
@@ -315,22 +324,24 @@ class ModuleGroup:
                 return self._finish_cycle(got, raw, t_sync, last)
 
     def _finish_cycle(self, got: np.ndarray, raw: bytes, t_sync: float, t_last: float) -> Feedback:
-        """Decode the batch (one numpy pass), validate, update counters (under _lock)."""
+        """Decode the batch (one numpy pass), validate, update counters (under _lock).
+        The arrays handed out are never written again: each cycle merges into new ones."""
         values, status, valid = decode_feedback(raw, self.n)
         fresh = got & valid
         c = self._counters
-        c.invalid_frames += int((got & ~valid).sum())
         c.cycles += 1
-        c.missing_feedback += ~fresh
-        c.consecutive_missing[fresh] = 0
-        c.consecutive_missing[~fresh] += 1
-        self._last_values[fresh] = values[fresh]
-        self._last_status[fresh] = status[fresh]
-        pos, defl, torque = self._last_values.T.copy()
+        if not fresh.all():
+            c.invalid_frames += int((got & ~valid).sum())
+            c.missing_feedback += ~fresh
+            values = np.where(fresh[:, None], values, self._last_values)
+            status = np.where(fresh, status, self._last_status)
+        c.consecutive_missing = np.where(fresh, 0, c.consecutive_missing + 1)
+        self._last_values, self._last_status = values, status
+        pos, defl, torque = values.T
         return Feedback(
             cycle=self._cycle, timestamp=t_sync, latency=t_last - t_sync, position=pos,
-            deflection=defl, motor_position=pos + defl, torque=torque,
-            status=self._last_status.copy(), fresh=fresh,
+            deflection=defl, motor_position=pos + defl, torque=torque, status=status.copy(),
+            fresh=fresh,
         )
 
     # ------------------------------------------------------------------ NMT and states
@@ -466,10 +477,10 @@ class ModuleGroup:
         with self._lock:
             for k in keys:
                 self._config_rsp.pop(k, None)
-        for node, op, reg, value in requests:
-            self._send(CONFIG_REQ.frame_id(node),
-                       CONFIG_REQ.encode(op=int(op), register=reg.address,
-                                         **{reg.name: value}))
+        self._send_frames([(CONFIG_REQ.frame_id(node),
+                            CONFIG_REQ.encode(op=int(op), register=reg.address,
+                                              **{reg.name: value}))
+                           for node, op, reg, value in requests])
         deadline = time.perf_counter() + (self.config_timeout if timeout is None else timeout)
         with self._cond:
             while not all(k in self._config_rsp for k in keys):

@@ -270,36 +270,35 @@ def _generate_codec(spec: FrameSpec):
     """Compile straight-line pack/unpack functions for one frame kind (like namedtuple does)."""
     if spec.mux is not None:
         raise TypeError(f"{spec.name} is multiplexed: use encode/decode")
-    names, raws, outs = [], [], []
-    body = []
+    args, raws, names, outs, body = [], [], [], [], []
     for k, f in enumerate(spec.fields):
+        names.append(f"r{k}")
         if f.name.startswith("_reserved"):
             raws.append("0")
+            outs.append(None)
             continue
-        arg = f"v{k}"
-        names.append(arg)
+        args.append(f"r{k}")
         raws.append(f"r{k}")
-        if f.choices is not None or f.scale == 1:
-            body.append(f"    r{k} = {arg}")
-        else:
+        if not (f.choices is not None or f.scale == 1):
             # division, not multiplication by 1/scale: bit-identical to cantools' rounding
-            body.append(f"    r{k} = {arg} / {f.scale!r}")
-            body.append(f"    r{k} = {f.keep} if r{k} != r{k} else round(r{k})"
-                        if f.keep is not None else f"    r{k} = round(r{k})")
-        body.append(f"    r{k} = {f.hi} if r{k} > {f.hi} else ({f.lo} if r{k} < {f.lo} else r{k})"
-                    if f.keep is None else
-                    f"    r{k} = {f.hi} if r{k} > {f.hi} else "
-                    f"({f.lo} if {f.keep} != r{k} < {f.lo} else r{k})")
+            if f.keep is None:
+                body.append(f"    r{k} = _round(r{k} / {f.scale!r})")
+            else:
+                body.append(f"    r{k} = {f.keep} if r{k} != r{k} else _round(r{k} / {f.scale!r})")
+        low = f"r{k} < {f.lo}" if f.keep is None else f"{f.keep} != r{k} < {f.lo}"
+        body += [f"    if r{k} > {f.hi}: r{k} = {f.hi}", f"    elif {low}: r{k} = {f.lo}"]
         if f.scale == 1:
-            outs.append(f"r[{k}]")
+            outs.append(f"r{k}")
         elif f.keep is not None:
-            outs.append(f"(_nan if r[{k}] == {f.keep} else r[{k}] * {f.scale!r})")
+            outs.append(f"(_nan if r{k} == {f.keep} else r{k} * {f.scale!r})")
         else:
-            outs.append(f"r[{k}] * {f.scale!r}")
-    src = (f"def pack({', '.join(names)}):\n" + "\n".join(body) +
-           f"\n    return _s.pack({', '.join(raws)})\n\n"
-           f"def unpack(data):\n    r = _s.unpack(data)\n    return ({', '.join(outs)},)\n")
-    ns = {"_s": spec._structs["head"], "_nan": math.nan}
+            outs.append(f"r{k} * {f.scale!r}")
+    src = (f"def pack({', '.join(args)}):\n" + "\n".join(body) +
+           f"\n    return _pack({', '.join(raws)})\n\n"
+           f"def unpack(data):\n    {', '.join(names)}, = _unpack(data)\n"
+           f"    return ({', '.join(o for o in outs if o is not None)},)\n")
+    s = spec._structs["head"]
+    ns = {"_pack": s.pack, "_unpack": s.unpack, "_round": round, "_nan": math.nan}
     exec(compile(src, f"<codec {spec.name}>", "exec"), ns)
     ns["pack"].__doc__ = f"{spec.name}: ({', '.join(f.name for f in spec.fields)}) -> bytes"
     return ns["pack"], ns["unpack"]
