@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.backend import LIMP, POSITION, IdealBackend, expm_batch
+from controller.linalg import expm_batch
+from sim.backend import LIMP, POSITION, IdealBackend
 from sim.robots import SNAKE18, ideal_backend
 
 
