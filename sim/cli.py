@@ -8,7 +8,8 @@ import signal
 import sys
 import threading
 
-from .robots import ROBOTS
+from .planar.worlds import HELP as WORLD_HELP
+from .robots import ROBOTS, planar_backend
 from .server import MODES, SimulatedModules
 
 
@@ -24,8 +25,30 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="control rate in Hz (lockstep advances 1/rate per SYNC)")
     p.add_argument("--physics-dt", type=float, default=0.001, help="physics step, s")
     p.add_argument("--first-node", type=int, default=1, help="node id of module 0 (the head)")
+    p.add_argument("--world", default=None,
+                   help="planar world for snake18 (pymunk): " + WORLD_HELP + "; default: "
+                        "ideal independent joints, no world")
+    p.add_argument("--push", action="append", default=[], metavar="LINK:FX,FY:START-END",
+                   help="push planar link LINK (0 = head .. 9) with force (FX, FY) N from START to "
+                        "END s of simulated time; repeatable")
+    p.add_argument("--snapshot", metavar="PNG", help="save a picture of the world on exit")
+    p.add_argument("--record", metavar="GIF_OR_PNG",
+                   help="record the run: an animated .gif, or a .png strip of moments")
     p.add_argument("--json", action="store_true", help="print a JSON summary on exit")
     p.set_defaults(func=run)
+
+
+def parse_push(text: str):
+    """`LINK:FX,FY:START-END` -> Push."""
+    from .planar.world import Push
+    try:
+        link, force, window = text.split(":")
+        fx, fy = (float(v) for v in force.split(","))
+        start, end = (float(v) for v in window.split("-"))
+        return Push(int(link), (fx, fy), start, end)
+    except ValueError:
+        raise ValueError(f"--push {text!r}: expected LINK:FX,FY:START-END, e.g. 4:0,2.5:1-3.5") \
+            from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,8 +60,23 @@ def run(args: argparse.Namespace) -> int:
     if not args.rate > 0 or not args.physics_dt > 0:
         print("sea sim: --rate and --physics-dt must be positive", file=sys.stderr)
         return 2
+    backend = None
+    if args.world is not None or args.push or args.snapshot or args.record:
+        if args.world is None:
+            print("sea sim: --push, --snapshot and --record need a --world", file=sys.stderr)
+            return 2
+        try:
+            backend = planar_backend(ROBOTS[args.robot], args.world, args.physics_dt,
+                                     record_every=max(1, int(round(0.1 * args.rate)))
+                                     if args.record else 0)
+            for text in args.push:
+                backend.world.add_push(parse_push(text))
+        except ValueError as exc:
+            print(f"sea sim: {exc}", file=sys.stderr)
+            return 2
     sim = SimulatedModules(args.bus, args.robot, mode=args.mode, rate=args.rate,
-                           physics_dt=args.physics_dt, first_node=args.first_node)
+                           physics_dt=args.physics_dt, first_node=args.first_node,
+                           backend=backend)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -53,9 +91,33 @@ def run(args: argparse.Namespace) -> int:
                "simulated_time": sim.backend.time, "syncs": sim.firmware.syncs,
                "frames_sent": sim.frames_sent, "send_errors": sim.send_errors,
                "frames_invalid": sim.firmware.frames_invalid.tolist()}
+    if backend is not None:
+        summary["world"] = args.world
+        summary["pegs"] = len(backend.world.pegs)
+        summary.update({k: v for k, v in backend.metrics(0.0).items() if k != "cycles"})
+        summary.pop("cycles_per_m", None)
+        pictures(backend, args)
     if args.json:
         print(json.dumps(summary), flush=True)
     else:
         print(f"sea sim: stopped after {sim.firmware.syncs} SYNCs, "
               f"{sim.backend.time:.2f} s simulated, {sim.frames_sent} frames sent", flush=True)
     return 0
+
+
+def pictures(backend, args: argparse.Namespace) -> None:
+    """Write --snapshot and --record, if asked."""
+    import numpy as np
+
+    from .planar import render
+    path = np.asarray(backend.path)
+    if args.snapshot:
+        render.snapshot(args.snapshot, backend.world.pegs, backend.frame(), path)
+        print(f"sea sim: snapshot {args.snapshot}", flush=True)
+    if args.record:
+        frames = backend.frames + [backend.frame()]
+        if args.record.endswith(".gif"):
+            render.animate(args.record, backend.world.pegs, frames)
+        else:
+            render.strip(args.record, backend.world.pegs, frames)
+        print(f"sea sim: recording {args.record} ({len(frames)} frames)", flush=True)

@@ -48,3 +48,12 @@ def ideal_backend(spec: RobotSpec, physics_dt: float = 0.001) -> IdealBackend:
     """Independent SEA joints with the module's own link as the load."""
     return IdealBackend(spec.n_modules, spring_k=spec.spring_k, inertia=spec.link_inertia,
                         damping=spec.output_damping, physics_dt=physics_dt)
+
+
+def planar_backend(spec: RobotSpec, world: str, physics_dt: float = 0.001, **options):
+    """The snake in the plane among the pegs of `world` (see `sim.planar.worlds`)."""
+    if spec.name != "snake18":
+        raise ValueError(f"the planar world holds the snake18, not {spec.name}")
+    from .planar import PlanarBackend  # pymunk is only needed for the planar world
+    from .planar.worlds import parse_world
+    return PlanarBackend(parse_world(world), spec, physics_dt=physics_dt, **options)

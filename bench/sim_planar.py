@@ -1,0 +1,108 @@
+"""Benchmark of the planar simulator (issue 4): real-time factor of the 18-module snake.
+
+    python bench/sim_planar.py [--seconds 60] [--seed 1] [--json]
+
+1. Through the bus: `ModuleGroup.cycle()` over python-can's virtual bus to `SimulatedModules`
+   answering from a `PlanarBackend` (random peg board, lockstep, 100 Hz control, 1 kHz physics),
+   the three-window controller closing the loop on the reported torques. Real-time factor =
+   simulated time / wall time. The same run also times the backend's `step()` calls, so the
+   share of the physics in it is visible.
+2. Physics only, same process, same commands replayed straight into a fresh backend: the
+   real-time factor of the pymunk world and the module motors with no bus, firmware or driver.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+import uuid
+
+import numpy as np
+import pymunk
+
+from controller.registry import build
+from sea_modules import ModuleGroup
+from sim.backend import POSITION
+from sim.planar import PlanarBackend, random_board
+from sim.server import SimulatedModules
+
+N, DT = 18, 0.01
+
+
+def through_the_bus(seconds: float, seed: int) -> tuple[dict, list]:
+    be = PlanarBackend(random_board(seed))
+    physics = [0.0]
+    real_step = be.step
+
+    def timed_step(dt):
+        t0 = time.perf_counter()
+        real_step(dt)
+        physics[0] += time.perf_counter() - t0
+
+    be.step = timed_step
+    ctl = build("three-windows")
+    channel = f"virtual:bench-{uuid.uuid4().hex[:8]}"
+    commands = []
+    with SimulatedModules(channel, "snake18", backend=be), \
+            ModuleGroup(channel, range(1, N + 1), feedback_timeout=1.0) as group:
+        group.discover(strict=True)
+        group.enable()
+        theta = ctl.reset()
+        cycles = int(round(seconds / DT))
+        t0 = time.perf_counter()
+        for k in range(cycles):
+            cmd = min(1.0, k / 300) * theta
+            commands.append(cmd)
+            fb = group.cycle(cmd)
+            theta = ctl.step(-fb.torque, DT)
+        wall = time.perf_counter() - t0
+    simulated = cycles * DT
+    return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
+            "physics_wall_s": physics[0], "physics_share": physics[0] / wall,
+            "rtf_of_physics_in_this_run": simulated / physics[0],
+            "cycle_us_mean": wall / cycles * 1e6, "peg_count": len(be.world.pegs),
+            "distance_m": be.distance()}, commands
+
+
+def physics_only(commands: list, seed: int) -> dict:
+    be = PlanarBackend(random_board(seed))
+    t0 = time.perf_counter()
+    for cmd in commands:
+        be.command(np.full(N, POSITION), cmd, np.zeros(N), np.full(N, 6.0), np.full(N, 7.0))
+        be.step(DT)
+    wall = time.perf_counter() - t0
+    simulated = len(commands) * DT
+    return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
+            "step_us_mean": wall / len(commands) * 1e6}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=60.0, help="simulated time")
+    ap.add_argument("--seed", type=int, default=1, help="random peg board")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    bus, commands = through_the_bus(args.seconds, args.seed)
+    result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
+                         f"{platform.machine()}, pymunk {pymunk.version}",
+              "target_rtf": 30.0, "through_the_bus": bus,
+              "physics_only": physics_only(commands, args.seed)}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    p = result["physics_only"]
+    print(f"planar snake18, random board seed {args.seed} ({bus['peg_count']} pegs), "
+          f"{args.seconds:g} s simulated, 100 Hz control, 1 kHz physics ({result['machine']})")
+    print(f"  through the bus: x{bus['rtf']:.1f} real time ({bus['cycle_us_mean']:.0f} us per "
+          f"cycle); physics {100 * bus['physics_share']:.0f} % of it (x"
+          f"{bus['rtf_of_physics_in_this_run']:.1f} on its own)")
+    print(f"  physics only, same commands: x{p['rtf']:.1f} real time ({p['step_us_mean']:.0f} us "
+          f"per 10 ms step)")
+    print(f"  target: x{result['target_rtf']:.0f} through the bus")
+
+
+if __name__ == "__main__":
+    main()

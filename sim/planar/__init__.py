@@ -1,0 +1,8 @@
+"""The planar world (pymunk): the 18-module snake among pegs, behind the simulated modules."""
+
+from .backend import PlanarBackend
+from .pegs import PegArray, free, lattice, random_board
+from .world import GROUND_FRICTION, PEG_FRICTION, PlanarWorld, Push
+
+__all__ = ["GROUND_FRICTION", "PEG_FRICTION", "PegArray", "PlanarBackend", "PlanarWorld", "Push",
+           "free", "lattice", "random_board"]

@@ -1,0 +1,107 @@
+"""`PlanarBackend`: the simulated modules' physics for the 18-module snake in the plane."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..backend import PhysicsBackend, Sensors
+from ..motor import SeaMotors
+from ..robots import SNAKE18, RobotSpec
+from .pegs import PegArray
+from .render import Frame
+from .world import PlanarWorld, StepMeasurement
+
+
+class PlanarBackend(PhysicsBackend):
+    """18 SEA modules: the 9 in-plane ones (modules 1, 3, ..., joint indices 0, 2, ...) drive
+    the yaw joints of `PlanarWorld`; the 9 out-of-plane ones face a rigid output held at 0 in
+    the plane, so they answer on the bus and report the torque of their own spring. The motor
+    side is the same `SeaMotors` as every backend's.
+
+    `step(dt)` runs round(dt / physics_dt) substeps of physics (lockstep gives one control
+    period per SYNC), then records the ground truth of that period in `last` and the centre of
+    mass in `path`.
+    """
+
+    def __init__(self, pegs: PegArray, spec: RobotSpec = SNAKE18, *, physics_dt: float = 0.001,
+                 servo_rate: float = 200.0, spring_k: float | None = None,
+                 record_every: int = 0, **world):
+        self.spec = spec
+        self.n = spec.n_modules
+        k = spec.spring_k if spring_k is None else spring_k
+        self.world = PlanarWorld(pegs, spec, spring_k=k, **world)
+        self.motors = SeaMotors(self.n, spring_k=k, servo_rate=servo_rate)
+        self.physics_dt = physics_dt
+        self.time = 0.0
+        self.in_plane = np.arange(0, self.n, 2)
+        self._theta = np.zeros(self.n)
+        self._omega = np.zeros(self.n)
+        self.path = [self.world.centre_of_mass()]
+        self.times = [0.0]
+        self.last: StepMeasurement = self.world.measure()
+        self.record_every = int(record_every)  # keep a picture frame every N steps (0: none)
+        self.frames: list[Frame] = [self.frame()] if self.record_every else []
+        self._steps = 0
+
+    def command(self, mode, target, velocity_ff, speed_limit, torque_limit) -> None:
+        self.motors.command(mode, target, velocity_ff, speed_limit, torque_limit)
+
+    def step(self, dt: float) -> None:
+        steps = max(1, int(round(dt / self.physics_dt)))
+        h = dt / steps
+        world, motors, theta, inp = self.world, self.motors, self._theta, self.in_plane
+        theta = theta.copy()
+        motors.begin()
+        for _ in range(steps):
+            world.set_motor_angles(motors.drive(theta, h)[inp])
+            world.step(h)
+            angle, _ = world.state()
+            theta[inp] = angle[1:] - angle[:-1]
+            motors.backdrive(theta)
+        self._theta = theta
+        self._omega = np.zeros(self.n)
+        self._omega[inp] = world.joint_rates()
+        motors.end(theta, dt)
+        self.time += dt
+        self.last = world.measure()
+        self.path.append(world.centre_of_mass())
+        self.times.append(self.time)
+        self._steps += 1
+        if self.record_every and self._steps % self.record_every == 0:
+            self.frames.append(self.frame())
+
+    def frame(self) -> Frame:
+        """The snake now, for pictures."""
+        return Frame(self.time, self.world.module_positions(), self.world.centre_of_mass())
+
+    def sense(self) -> Sensors:
+        return self.motors.sensors(self._theta, self._omega)
+
+    # ------------------------------------------------------------------ ground truth
+    def spring_torque(self) -> np.ndarray:
+        """k (motor - output) per module, from the physics' own state."""
+        return self.motors.torque(self._theta)
+
+    def external_torque(self) -> np.ndarray:
+        """The pegs' and pushes' torque about each module's joint over the last step (0 on the
+        out-of-plane modules, which no planar force can turn)."""
+        out = np.zeros(self.n)
+        out[self.in_plane] = self.last.external_torque
+        return out
+
+    def distance(self) -> float:
+        """Arc length of the centre of mass's path so far, m."""
+        p = np.asarray(self.path)
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+    def displacement(self) -> np.ndarray:
+        return np.asarray(self.path[-1]) - np.asarray(self.path[0])
+
+    def metrics(self, omega: float) -> dict:
+        """Cycles (omega t / 2 pi), distance and cycles per metre so far (section VI)."""
+        cycles = abs(omega) * self.time / (2 * np.pi)
+        dist = self.distance()
+        return {"time": self.time, "cycles": cycles, "distance_m": dist,
+                "displacement_m": self.displacement().tolist(),
+                "cycles_per_m": cycles / dist if dist > 0 else float("inf"),
+                "front_half_outside": self.world.front_half_outside()}

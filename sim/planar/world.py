@@ -1,0 +1,339 @@
+"""The 18-module snake on a board with pegs, in pymunk, seen from above.
+
+Geometry (DESIGN section 4): modules of L = 0.0639 m, 0.205 kg, 5.08 cm diameter, in a chain.
+Module i's actuator sits at its tail end. The odd modules 1, 3, ..., 17 (indices 0, 2, ...)
+bend in the plane (yaw), and the even ones bend out of it (pitch), so in the plane those are
+rigid. The plane therefore sees 10 rigid links: the head module, eight pairs (2, 3), (4, 5),
+..., (16, 17), and the tail module 18. They are joined by the 9 yaw joints, 2 L apart. Each link
+is a capsule of the module diameter.
+
+Each yaw joint is a pin between its links plus a series-elastic actuator: a torsion spring of
+stiffness k (and a little damping) from the motor angle to the joint angle, a pymunk
+DampedRotarySpring whose rest angle is the motor angle. The joint angle is the tail-side link's
+angle less the head-side one's (counter-clockwise positive).
+
+Ground friction is isotropic Coulomb friction, the paper's braided polyester sleeve on the
+board. Each module carries its weight at its centre on a friction point: a pivot to the ground
+with no position correction and a force capped at mu m g. The solver keeps the point stuck
+while the cap is not reached and lets it slide at the cap otherwise: stick and slip, with no
+regularising velocity. The head and tail links have one point each, and also get a rotational
+cap mu m g L / 4, the friction torque of a spinning rod. The two points of every pair give that
+torque by themselves. Coefficients (our estimates, the paper gives none): mu = 0.25 on the
+ground, 0.1 between the sleeve and a peg.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+from pymunk import _chipmunk
+from pymunk import batch as pb
+
+from ..robots import SNAKE18, RobotSpec
+from .pegs import PegArray
+
+GROUND_FRICTION = 0.25
+PEG_FRICTION = 0.1
+SPRING_DAMPING = 0.02  # N m s / rad, loss in the elastic element
+GRAVITY = 9.81
+SNAKE, PEG = 1, 2  # collision types
+# The hot loop runs every physics substep. It reads Chipmunk in batch calls (pymunk's `batch`
+# module: all bodies' angles and rates in one call, all contacts in another), sets the springs'
+# rest angles with Chipmunk's own setter, and steps the space directly. Space.step's Python wrapper only matters when bodies
+# are added or removed during a step or post-step callbacks are queued, and this world does
+# neither. One checked step comes first: pymunk validates the bodies. Every call into Chipmunk
+# releases the GIL, so fewer calls also means fewer hand-overs to the host's threads when the
+# simulator shares a process with them (pinned: pymunk 7).
+_SPACE_STEP = _chipmunk.lib.cpSpaceStep
+_SET_REST = _chipmunk.lib.cpDampedRotarySpringSetRestAngle
+_STATE = pb.BodyFields.ANGLE | pb.BodyFields.ANGULAR_VELOCITY
+_CONTACT = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID
+            | pb.ArbiterFields.TOTAL_IMPULSE | pb.ArbiterFields.CONTACT_COUNT
+            | pb.ArbiterFields.POINT_A_1 | pb.ArbiterFields.POINT_B_1)
+
+
+@dataclass
+class Push:
+    """A force (world frame, N) on link `link` at its centre from t = start to t = end."""
+
+    link: int
+    force: tuple[float, float]
+    start: float
+    end: float
+
+
+@dataclass
+class StepMeasurement:
+    """Ground truth over the last physics step (one control period)."""
+
+    contact_force: np.ndarray  # (10, 2) N, mean force from the pegs on each link
+    external_torque: np.ndarray  # (9,) N m, pegs and pushes behind each joint, about it
+    peg_contacts: int  # link-peg contacts summed over the substeps
+    pushes: list = field(default_factory=list)
+
+
+class PlanarWorld:
+    """The snake and its pegs in a pymunk space. Lengths in metres, angles in radians."""
+
+    def __init__(self, pegs: PegArray, spec: RobotSpec = SNAKE18, *,
+                 spring_k: float | np.ndarray | None = None,
+                 ground_friction: float | np.ndarray = GROUND_FRICTION, peg_friction: float = PEG_FRICTION,
+                 spring_damping: float = SPRING_DAMPING, tail_x: float = 0.05,
+                 clearance: float = 0.01):
+        if spec.n_modules % 2:
+            raise ValueError("the planar snake needs an even number of modules")
+        self.spec = spec
+        L, m, r = spec.module_length, spec.module_mass, spec.module_diameter / 2
+        n_mod = spec.n_modules
+        self.n_joints = n_mod // 2
+        self.n_links = self.n_joints + 1
+        # module centres along -x from the head, the tail just inside the board's left edge
+        head_x = tail_x + n_mod * L
+        self.module_x0 = head_x - (np.arange(n_mod) + 0.5) * L
+        groups = [[0]] + [[2 * j - 1, 2 * j] for j in range(1, self.n_joints)] + [[n_mod - 1]]
+        self.link_modules = groups
+        self.link_mass = np.array([m * len(g) for g in groups])
+        self.link_length = np.array([L * len(g) for g in groups])
+        self.joint_offset = L * (2 * np.arange(self.n_joints) + 1)  # from the head, straight
+
+        self.space = pymunk.Space()
+        self.space.collision_slop = 0.0005
+        self.space.iterations = 10
+        self.bodies: list[pymunk.Body] = []
+        self.shapes: list[pymunk.Shape] = []
+        flt = pymunk.ShapeFilter(group=1)  # the snake does not collide with itself
+        for i, g in enumerate(groups):
+            length, mass = self.link_length[i], self.link_mass[i]
+            a, b = (length / 2, 0.0), (-length / 2, 0.0)
+            body = pymunk.Body(mass, pymunk.moment_for_segment(mass, a, b, r))
+            body.position = (float(np.mean(self.module_x0[g])), 0.0)
+            shape = pymunk.Segment(body, a, b, r)
+            shape.friction = peg_friction  # pegs have friction 1: pymunk multiplies the two
+            shape.elasticity = 0.0
+            shape.collision_type = SNAKE
+            shape.filter = flt
+            shape.link = i
+            self.space.add(body, shape)
+            self.bodies.append(body)
+            self.shapes.append(shape)
+        ground = self.space.static_body
+        mu = np.broadcast_to(np.asarray(ground_friction, float), (n_mod,))
+        if np.any(mu < 0):
+            raise ValueError(f"ground friction must be non-negative, got {mu.tolist()}")
+        for i, g in enumerate(groups):
+            body = self.bodies[i]
+            for mod in g:
+                f = pymunk.PivotJoint(ground, body, (float(self.module_x0[mod]), 0.0))
+                f.max_bias, f.max_force = 0.0, float(mu[mod]) * m * GRAVITY
+                self.space.add(f)
+            if len(g) == 1:
+                spin = pymunk.GearJoint(ground, body, 0.0, 1.0)
+                spin.max_bias = 0.0
+                spin.max_force = float(mu[g[0]]) * m * GRAVITY * L / 4
+                self.space.add(spin)
+        k = np.broadcast_to(np.asarray(spec.spring_k if spring_k is None else spring_k, float),
+                            (self.n_joints,))
+        self.stiffness = k.copy()
+        self._springs = []
+        for j in range(self.n_joints):
+            parent, child = self.bodies[j], self.bodies[j + 1]
+            pin = pymunk.PivotJoint(parent, child, (float(head_x - self.joint_offset[j]), 0.0))
+            # the elastic element: Chipmunk's spring (damping applied implicitly), rest angle =
+            # the motor angle, set every substep
+            spring = pymunk.DampedRotarySpring(child, parent, 0.0, float(k[j]), spring_damping)
+            self.space.add(pin, spring)
+            self._springs.append(spring._constraint)
+
+        self._cp_space, self._checked = self.space._space, False
+        self._state = pb.Buffer()
+        self._contacts_buf = pb.Buffer()
+        ids = pb.Buffer()
+        pb.get_space_bodies(self.space, pb.BodyFields.BODY_ID, ids)
+        order = np.frombuffer(ids.int_buf(), dtype=np.uint64)  # the links, then the ground
+        self._link_of = {int(i): n for n, i in enumerate(order[: self.n_links])}
+        if [self._link_of.get(b.id) for b in self.bodies] != list(range(self.n_links)):
+            raise RuntimeError("pymunk's body order is not the order the links were added in")
+        self.rest = np.zeros(self.n_joints)  # the motor angles the springs pull towards
+        self._now: tuple[np.ndarray, np.ndarray] | None = None
+        self.pegs = pegs.clear_of((tail_x, 0.0), (head_x, 0.0), r + clearance)
+        for c in self.pegs.centres:
+            peg = pymunk.Circle(ground, self.pegs.radius, (float(c[0]), float(c[1])))
+            peg.friction, peg.elasticity, peg.collision_type = 1.0, 0.0, PEG
+            self.space.add(peg)
+        self._hull = self.pegs.hull()
+        self.pushes: list[Push] = []
+        self.time = 0.0
+        self._reset_accumulators()
+
+    # ------------------------------------------------------------------ state
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(link angles, link angular velocities), (10,) each, in one batch call."""
+        if self._now is None:
+            buf = self._state
+            buf.clear()
+            pb.get_space_bodies(self.space, _STATE, buf)
+            arr = np.frombuffer(buf.float_buf(), dtype=np.float64)[: 2 * self.n_links].copy()
+            self._now = (arr[0::2], arr[1::2])  # kept until the space next moves
+        return self._now
+
+    def link_angles(self) -> np.ndarray:
+        return self.state()[0].copy()
+
+    def moved(self) -> None:
+        """Forget the cached state (after anything outside `step` moves a body)."""
+        self._now = None
+
+    def joint_angles(self) -> np.ndarray:
+        a = self.state()[0]
+        return a[1:] - a[:-1]
+
+    def joint_rates(self) -> np.ndarray:
+        w = self.state()[1]
+        return w[1:] - w[:-1]
+
+    def set_motor_angles(self, theta_m: np.ndarray) -> None:
+        """Set the springs' motor-side angles (their rest angles) for the next substep."""
+        self.rest = np.asarray(theta_m, dtype=float)
+        for spring, a in zip(self._springs, self.rest.tolist()):
+            _SET_REST(spring, a)
+
+    def link_positions(self) -> np.ndarray:
+        return np.array([tuple(b.position) for b in self.bodies])
+
+    def module_positions(self) -> np.ndarray:
+        """(18, 2) centres of the modules, head first."""
+        out = []
+        for body, g in zip(self.bodies, self.link_modules):
+            L = self.spec.module_length
+            offsets = [0.0] if len(g) == 1 else [L / 2, -L / 2]
+            out.extend(tuple(body.local_to_world((o, 0.0))) for o in offsets)
+        return np.array(out)
+
+    def joint_positions(self) -> np.ndarray:
+        """(9, 2) world positions of the yaw joints (the head end of each child link)."""
+        return np.array([tuple(self.bodies[j + 1].local_to_world(
+            (self.link_length[j + 1] / 2, 0.0))) for j in range(self.n_joints)])
+
+    def centre_of_mass(self) -> np.ndarray:
+        return (self.link_mass[:, None] * self.link_positions()).sum(0) / self.link_mass.sum()
+
+    def spring_torque(self) -> np.ndarray:
+        """k (motor - joint angle): the torque each elastic element carries."""
+        return self.stiffness * (self.rest - self.joint_angles())
+
+    def front_half_outside(self) -> bool:
+        """True once every module of the front half has left the convex hull of the pegs (the
+        paper's end of a trial). A board without pegs has no hull, so never."""
+        if len(self._hull) < 3:
+            return False
+        front = self.module_positions()[: self.spec.n_modules // 2]
+        return not self.pegs.inside_hull(front).any()
+
+    def penetration(self) -> float:
+        """The deepest overlap of any link with any peg now, m (0 when none)."""
+        if not len(self.pegs):
+            return 0.0
+        worst = 0.0
+        r = self.spec.module_diameter / 2 + self.pegs.radius
+        for body, length in zip(self.bodies, self.link_length):
+            a = np.array(body.local_to_world((length / 2, 0.0)))
+            b = np.array(body.local_to_world((-length / 2, 0.0)))
+            ab = b - a
+            t = np.clip(((self.pegs.centres - a) @ ab) / (ab @ ab), 0.0, 1.0)
+            d = np.linalg.norm(self.pegs.centres - (a + t[:, None] * ab), axis=1)
+            worst = max(worst, float(r - d.min()))
+        return max(worst, 0.0)
+
+    # ------------------------------------------------------------------ stepping
+    def add_push(self, push: Push) -> None:
+        if not 0 <= push.link < self.n_links:
+            raise ValueError(f"link must be in 0..{self.n_links - 1}, not {push.link}")
+        if not push.end > push.start:
+            raise ValueError(f"a push must end after it starts ({push.start} .. {push.end})")
+        self.pushes.append(push)
+
+    def _reset_accumulators(self) -> None:
+        self._acc = np.zeros((self.n_links, 3))  # peg impulse x, y, moment about the origin
+        self._raw: list[tuple[bytes, bytes]] = []
+        self._push = [[0.0, 0.0, 0.0] for _ in range(self.n_links)]
+        self._contacts = 0
+        self._elapsed = 0.0
+
+    def _collect_contacts(self) -> None:
+        """Keep this substep's arbiters (one batch read); `measure` adds them up."""
+        buf = self._contacts_buf
+        buf.clear()
+        pb.get_space_arbiters(self.space, _CONTACT, buf)
+        ints = bytes(buf.int_buf())
+        if ints:
+            self._raw.append((ints, bytes(buf.float_buf())))
+
+    def _sum_contacts(self) -> None:
+        """The peg impulses on each link over the kept substeps. An arbiter's total impulse is
+        the one on its body A; the snake may be either body."""
+        if not self._raw:
+            return
+        ints = np.frombuffer(b"".join(r[0] for r in self._raw), dtype=np.uint64).reshape(-1, 3)
+        f = np.frombuffer(b"".join(r[1] for r in self._raw), dtype=np.float64).reshape(-1, 6)
+        self._raw = []
+        keep = ints[:, 2] > 0  # arbiters with contact points
+        ints, f = ints[keep], f[keep]
+        if not len(ints):
+            return
+        link_of = self._link_of
+        on_a = np.array([int(a) in link_of for a in ints[:, 0]])
+        link = np.array([link_of[int(a if s else b)] for a, b, s in zip(ints[:, 0], ints[:, 1], on_a)])
+        sign = np.where(on_a, 1.0, -1.0)
+        jx, jy = sign * f[:, 0], sign * f[:, 1]
+        px = np.where(on_a, f[:, 2], f[:, 4])
+        py = np.where(on_a, f[:, 3], f[:, 5])
+        np.add.at(self._acc, (link, 0), jx)
+        np.add.at(self._acc, (link, 1), jy)
+        np.add.at(self._acc, (link, 2), px * jy - py * jx)
+        self._contacts += int(len(ints))
+
+    def step(self, h: float) -> None:
+        for push in self.pushes:
+            if push.start <= self.time < push.end:
+                body = self.bodies[push.link]
+                body.apply_force_at_world_point(push.force, body.position)
+                jx, jy = push.force[0] * h, push.force[1] * h
+                px, py = body.position
+                acc = self._push[push.link]
+                acc[0] += jx
+                acc[1] += jy
+                acc[2] += px * jy - py * jx
+        if self._checked:
+            _SPACE_STEP(self._cp_space, h)
+        else:
+            self.space.step(h)
+            self._checked = True
+        self._now = None
+        if len(self.pegs):
+            self._collect_contacts()
+        self.time += h
+        self._elapsed += h
+
+    def measure(self) -> StepMeasurement:
+        """Ground truth since the last call: the mean peg force on each link, and the torque
+        about each joint of the peg and push forces on the links behind it (tail side). Held
+        still, with no ground friction behind the joint, the joint's spring balances exactly
+        that torque: reported torque = -external torque. Ground friction is not in it: it is
+        the load the paper's friction offset F_offset stands for."""
+        self._sum_contacts()
+        dt = self._elapsed or 1.0
+        contact, push = self._acc / dt, np.array(self._push) / dt
+        force = contact[:, :2]  # the pegs' alone
+        total = contact + push
+        moment = total[:, 2]
+        r = self.joint_positions()
+        # moment about joint j of link l's forces: M_l - r_j x F_l
+        fx, fy = total[None, :, 0], total[None, :, 1]
+        about = moment[None, :] - (r[:, 0:1] * fy - r[:, 1:2] * fx)
+        tail = np.array([about[j, j + 1:].sum() for j in range(self.n_joints)])
+        active = [p for p in self.pushes if p.start <= self.time and p.end > self.time - dt]
+        out = StepMeasurement(force, tail, self._contacts, active)
+        self._reset_accumulators()
+        return out
