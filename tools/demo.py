@@ -58,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
     writer = can.CanutilsLogWriter(logfile, channel="vcan0")
     notifier = can.Notifier(listener, [writer])
     try:
-        with ModuleGroup(f"virtual:{channel}", spec.nodes, feedback_timeout=0.05) as group:
+        # lockstep: simulated time waits for the host, so the host waits for the feedback
+        # rather than holding a wall-clock deadline the machine's scheduling can miss
+        with ModuleGroup(f"virtual:{channel}", spec.nodes, feedback_timeout=1.0) as group:
             found = group.discover(strict=True)
             k = spec.spring_k
             group.configure({"spring_k": k, "watchdog_ms": 50, "torque_limit": spec.peak_torque})
