@@ -3,10 +3,12 @@
     python bench/sim_planar.py [--seconds 60] [--seed 1] [--json]
 
 1. Through the bus: `ModuleGroup.cycle()` over python-can's virtual bus to `SimulatedModules`
-   answering from a `PlanarBackend` (random peg board, lockstep, 100 Hz control, 1 kHz physics),
-   the three-window controller closing the loop on the reported torques. Real-time factor =
-   simulated time / wall time. The same run also times the backend's `step()` calls, so the
-   share of the physics in it is visible.
+   answering from a `PlanarBackend` in their own thread (random peg board, lockstep, 100 Hz
+   control, 1 kHz physics), the three-window controller closing the loop on the reported
+   torques. Real-time factor = simulated time / wall time. The same run also times the
+   backend's `step()` calls, so the share of the physics in it is visible.
+   Then the same through `sim.inprocess`, the bus the embedded simulator uses: the modules
+   answer in the sender's thread, with no simulator thread.
 2. Physics only, same process, same commands replayed straight into a fresh backend: the
    real-time factor of the pymunk world and the module motors with no bus, firmware or driver.
 """
@@ -14,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import platform
 import time
@@ -25,13 +28,14 @@ import pymunk
 from controller.registry import build
 from sea_modules import ModuleGroup
 from sim.backend import POSITION
+from sim.inprocess import pair
 from sim.planar import PlanarBackend, random_board
 from sim.server import SimulatedModules
 
 N, DT = 18, 0.01
 
 
-def through_the_bus(seconds: float, seed: int) -> tuple[dict, list]:
+def through_the_bus(seconds: float, seed: int, in_process: bool = False) -> tuple[dict, list]:
     be = PlanarBackend(random_board(seed))
     physics = [0.0]
     real_step = be.step
@@ -43,10 +47,14 @@ def through_the_bus(seconds: float, seed: int) -> tuple[dict, list]:
 
     be.step = timed_step
     ctl = build("three-windows")
-    channel = f"virtual:bench-{uuid.uuid4().hex[:8]}"
     commands = []
-    with SimulatedModules(channel, "snake18", backend=be), \
-            ModuleGroup(channel, range(1, N + 1), feedback_timeout=1.0) as group:
+    if in_process:  # the simulated modules answer in the sender's thread (sim.inprocess)
+        host, sim = pair(lambda end: SimulatedModules(end, "snake18", backend=be))
+        modules, bus = contextlib.nullcontext(), host
+    else:  # a simulator thread on python-can's virtual bus
+        bus = f"virtual:bench-{uuid.uuid4().hex[:8]}"
+        modules = SimulatedModules(bus, "snake18", backend=be)
+    with modules, ModuleGroup(bus, range(1, N + 1), feedback_timeout=1.0) as group:
         group.discover(strict=True)
         group.enable()
         theta = ctl.reset()
@@ -58,6 +66,9 @@ def through_the_bus(seconds: float, seed: int) -> tuple[dict, list]:
             fb = group.cycle(cmd)
             theta = ctl.step(-fb.torque, DT)
         wall = time.perf_counter() - t0
+    if in_process:
+        host.shutdown()
+        sim.bus.shutdown()
     simulated = cycles * DT
     return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
             "physics_wall_s": physics[0], "physics_share": physics[0] / wall,
@@ -86,9 +97,10 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     bus, commands = through_the_bus(args.seconds, args.seed)
+    inproc, _ = through_the_bus(args.seconds, args.seed, in_process=True)
     result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
                          f"{platform.machine()}, pymunk {pymunk.version}",
-              "target_rtf": 30.0, "through_the_bus": bus,
+              "target_rtf": 30.0, "through_the_bus": bus, "through_the_in_process_bus": inproc,
               "physics_only": physics_only(commands, args.seed)}
     if args.json:
         print(json.dumps(result, indent=2))
@@ -99,6 +111,10 @@ def main() -> None:
     print(f"  through the bus: x{bus['rtf']:.1f} real time ({bus['cycle_us_mean']:.0f} us per "
           f"cycle); physics {100 * bus['physics_share']:.0f} % of it (x"
           f"{bus['rtf_of_physics_in_this_run']:.1f} on its own)")
+    i = result["through_the_in_process_bus"]
+    print(f"  through the in-process bus (sim.inprocess, the embedded simulator's): "
+          f"x{i['rtf']:.1f} real time ({i['cycle_us_mean']:.0f} us per cycle); physics "
+          f"{100 * i['physics_share']:.0f} % of it")
     print(f"  physics only, same commands: x{p['rtf']:.1f} real time ({p['step_us_mean']:.0f} us "
           f"per 10 ms step)")
     print(f"  target: x{result['target_rtf']:.0f} through the bus")

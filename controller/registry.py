@@ -106,6 +106,7 @@ def build(name: str, constants: Mapping[str, Any] | None = None) -> Controller:
         values[k] = _check(name, k, spec.keys[k].kind, v)
     ctl = spec.make(values)
     ctl.name, ctl.robot = name, spec.robot
+    ctl.omega = float(values.get("omega", 0.0))  # the wave's frequency, for cycles counted in runs
     return ctl
 
 
@@ -121,10 +122,20 @@ def from_toml(path: str | Path) -> Controller:
 
 def from_toml_text(text: str, origin: str = "TOML") -> Controller:
     """Build from TOML text with `controller = "NAME"` and constants."""
+    return from_table(parse_toml(text, origin), origin)
+
+
+def parse_toml(text: str, origin: str = "TOML") -> dict[str, Any]:
+    """TOML text as a table; a syntax error is a ValueError naming `origin` and the line."""
     try:
-        table = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{origin}: {exc}") from None
+
+
+def from_table(table: Mapping[str, Any], origin: str = "TOML") -> Controller:
+    """Build from a parsed table with `controller = "NAME"` and constants."""
+    table = dict(table)
     if "controller" not in table:
         raise ValueError(f"{origin}: no `controller = \"NAME\"` (valid: {', '.join(_SPECS)})")
     name = table.pop("controller")

@@ -28,9 +28,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--world", default=None,
                    help="planar world for snake18 (pymunk): " + WORLD_HELP + "; default: "
                         "ideal independent joints, no world")
-    p.add_argument("--push", action="append", default=[], metavar="LINK:FX,FY:START-END",
+    p.add_argument("--push", action="append", default=[], metavar="LINK:FX,FY:START-END[:link]",
                    help="push planar link LINK (0 = head .. 9) with force (FX, FY) N from START to "
-                        "END s of simulated time; repeatable")
+                        "END s of simulated time, in world axes (or the link's own with :link); "
+                        "repeatable")
     p.add_argument("--snapshot", metavar="PNG", help="save a picture of the world on exit")
     p.add_argument("--record", metavar="GIF_OR_PNG",
                    help="record the run: an animated .gif, or a .png strip of moments")
@@ -39,15 +40,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def parse_push(text: str):
-    """`LINK:FX,FY:START-END` -> Push."""
+    """`LINK:FX,FY:START-END[:world|:link]` -> Push."""
     from .planar.world import Push
     try:
-        link, force, window = text.split(":")
+        parts = text.split(":")
+        frame = parts.pop() if len(parts) == 4 else "world"
+        link, force, window = parts
         fx, fy = (float(v) for v in force.split(","))
         start, end = (float(v) for v in window.split("-"))
-        return Push(int(link), (fx, fy), start, end)
+        return Push(int(link), (fx, fy), start, end, frame=frame)
     except ValueError:
-        raise ValueError(f"--push {text!r}: expected LINK:FX,FY:START-END, e.g. 4:0,2.5:1-3.5") \
+        raise ValueError(f"--push {text!r}: expected LINK:FX,FY:START-END[:link], e.g. "
+                         "4:0,2.5:1-3.5 (world axes) or 4:0,-2:1-3.5:link (the link's axes)") \
             from None
 
 

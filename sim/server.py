@@ -88,6 +88,28 @@ class SimulatedModules:
                     self.backend.step(self.period)
             fw.tick(self.module_time(), wall, supervise=realtime)
 
+    # ------------------------------------------------------------------ in process
+    def boot_in_process(self) -> None:
+        """Boot for `sim.inprocess`: no thread; frames arrive through `deliver`."""
+        self._t0 = time.perf_counter()
+        self.firmware.boot(self.module_time(), self._t0)
+
+    def deliver(self, msg: can.Message) -> None:
+        """Act on one frame now, in the caller's thread (an in-process bus): a SYNC steps the
+        physics by one control period, whatever the mode, since the sender paces the run."""
+        if msg.is_error_frame or msg.is_remote_frame:
+            return
+        fw = self.firmware
+        wall = time.perf_counter()
+        if fw.handle(msg.arbitration_id, bytes(msg.data), self.backend.time, wall,
+                     extended=msg.is_extended_id or msg.is_fd):
+            self.backend.step(self.period)
+        fw.tick(self.backend.time, wall)
+
+    def idle(self) -> None:
+        """Let the modules' clocks run while no frame arrives (in-process bus)."""
+        self.firmware.tick(self.backend.time, time.perf_counter())
+
     def _run_guarded(self) -> None:
         try:
             self.run()

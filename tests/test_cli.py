@@ -13,13 +13,14 @@ def sea(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_demo_runs_and_reports(tmp_path):
-    log = tmp_path / "bus.log"
-    r = sea("demo", "--duration", "2", "--json", "--log", str(log))
+    log, png = tmp_path / "demo.mcap", tmp_path / "shape.png"
+    r = sea("demo", "--duration", "2", "--json", "--log", str(log), "--plot", str(png))
     assert r.returncode == 0, r.stderr
-    s = json.loads(r.stdout)
-    assert s["modules"] == 18 and s["cycles"] == 200 and s["missing_feedback"] == 0
-    assert s["tracking_rms_rad"] < 0.01 and s["torque_minus_k_deflection_max_nm"] <= 1e-3
-    assert log.stat().st_size > 10_000
+    s = json.loads(r.stdout.strip().splitlines()[-1])
+    assert s["ok"] and s["controller"] == "three-windows" and s["robot"] == "snake18"
+    assert s["loop"]["cycles"] == 400 and s["loop"]["missing_feedback"] == 0  # 2 s ramp + 2 s
+    assert s["distance_m"] > 0 and s["cycles_per_m"] > 0
+    assert log.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_bad_usage_exits_2_and_names_the_problem():
@@ -36,5 +37,5 @@ def test_bad_usage_exits_2_and_names_the_problem():
 def test_help_lists_the_subcommands():
     r = sea("--help")
     assert r.returncode == 0
-    for name in ("demo", "sim", "bus"):
+    for name in ("demo", "control", "sim", "bus", "log"):
         assert name in r.stdout

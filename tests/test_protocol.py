@@ -169,16 +169,19 @@ def test_decoder_rejects_what_a_module_must_drop():
 
 def test_candump_log_decodes_with_cantools(tmp_path):
     """A candump -L log of a real run piped through `python -m cantools decode`."""
-    log = tmp_path / "run.log"
-    subprocess.run([sys.executable, "-m", "tools.cli", "demo", "--duration", "0.3",
-                    "--log", str(log)], check=True, capture_output=True, timeout=60)
-    lines = log.read_text().splitlines()
+    mcap = tmp_path / "run.mcap"
+    subprocess.run([sys.executable, "-m", "tools.cli", "control", "--sim", "ideal",
+                    "--duration", "0.3", "--ramp", "0.1", "--log", str(mcap)], check=True,
+                   capture_output=True, timeout=60)
+    dump = subprocess.run([sys.executable, "-m", "tools.cli", "log", "candump", str(mcap)],
+                          check=True, capture_output=True, text=True, timeout=60).stdout
+    lines = dump.splitlines()
     assert len(lines) > 100 and all("#" in line for line in lines)
     out = subprocess.run([sys.executable, "-m", "cantools", "decode", str(DBC)],
-                         input=log.read_text(), capture_output=True, text=True, timeout=60,
+                         input=dump, capture_output=True, text=True, timeout=60,
                          check=True).stdout
     for needle in ("FEEDBACK_1(", "torque:", "GROUP_POS_0(", "position_0:", "SYNC(",
-                   "HEARTBEAT_18(", "CONFIG_RSP_3(", "spring_k: 20.0 N.m/rad"):
+                   "HEARTBEAT_18(", "CONFIG_RSP_3(", "watchdog_ms: 50"):
         assert needle in out, needle
     assert "Unknown frame id" not in out
 

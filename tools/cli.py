@@ -8,7 +8,7 @@ import sys
 from sea_modules import cli as bus_cli
 from sim import cli as sim_cli
 
-from . import demo
+from . import control, demo, experiment_cli, log_cli
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -18,7 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sea", description="shape-compliance: SEA modules, shape-based control, simulation")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (demo, sim_cli, bus_cli):
+    for module in (demo, control, experiment_cli, sim_cli, bus_cli, log_cli):
         module.register(sub)
     return parser
 
@@ -40,6 +40,10 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return EXIT_FAILED
+    except BrokenPipeError:  # `sea log candump run.mcap | head`: the reader has had enough
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -18,6 +18,9 @@ class PlanarBackend(PhysicsBackend):
     the plane, so they answer on the bus and report the torque of their own spring. The motor
     side is the same `SeaMotors` as every backend's.
 
+    `initial_joints` (one angle per in-plane joint) lays the snake down already bent, its
+    springs at rest: as a robot placed in its shape, not bent into it against the ground.
+
     `step(dt)` runs round(dt / physics_dt) substeps of physics (lockstep gives one control
     period per SYNC), then records the ground truth of that period in `last` and the centre of
     mass in `path`.
@@ -25,7 +28,7 @@ class PlanarBackend(PhysicsBackend):
 
     def __init__(self, pegs: PegArray, spec: RobotSpec = SNAKE18, *, physics_dt: float = 0.001,
                  servo_rate: float = 200.0, spring_k: float | None = None,
-                 record_every: int = 0, **world):
+                 record_every: int = 0, initial_joints=None, **world):
         self.spec = spec
         self.n = spec.n_modules
         k = spec.spring_k if spring_k is None else spring_k
@@ -36,6 +39,11 @@ class PlanarBackend(PhysicsBackend):
         self.in_plane = np.arange(0, self.n, 2)
         self._theta = np.zeros(self.n)
         self._omega = np.zeros(self.n)
+        if initial_joints is not None:  # laid down bent (in-plane joints), motors at rest there
+            self.world.pose(initial_joints)
+            self._theta[self.in_plane] = self.world.joint_angles()
+            self.motors.theta_m = self._theta.copy()
+            self.motors.target = self._theta.copy()
         self.path = [self.world.centre_of_mass()]
         self.times = [0.0]
         self.last: StepMeasurement = self.world.measure()

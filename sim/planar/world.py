@@ -24,6 +24,8 @@ ground, 0.1 between the sleeve and a peg.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -56,12 +58,19 @@ _CONTACT = (pb.ArbiterFields.BODY_A_ID | pb.ArbiterFields.BODY_B_ID
 
 @dataclass
 class Push:
-    """A force (world frame, N) on link `link` at its centre from t = start to t = end."""
+    """A force (N) on link `link` at its centre from t = start to t = end. `frame` "world"
+    holds its direction fixed; "link" gives it in the link's own axes (x along the link towards
+    the head, y to its left), so it turns with the link, as a hand pressing on the body does."""
 
     link: int
     force: tuple[float, float]
     start: float
     end: float
+    frame: str = "world"
+
+    def __post_init__(self):
+        if self.frame not in ("world", "link"):
+            raise ValueError(f"a push's frame is world or link, not {self.frame!r}")
 
 
 @dataclass
@@ -193,6 +202,28 @@ class PlanarWorld:
         w = self.state()[1]
         return w[1:] - w[:-1]
 
+    def pose(self, joint_angles: np.ndarray) -> None:
+        """Lay the snake down bent to `joint_angles` (one per in-plane joint), the head link
+        where it lies now and pointing the same way; nothing moves. The springs rest there too.
+        For a world with pegs, the caller makes sure the bent body clears them
+        (`penetration()`)."""
+        theta = np.asarray(joint_angles, dtype=float)
+        if theta.shape != (self.n_joints,):
+            raise ValueError(f"need {self.n_joints} joint angles, got shape {theta.shape}")
+        head = self.bodies[0]
+        angles = head.angle + np.concatenate([[0.0], np.cumsum(theta)])
+        centre = np.array(head.position)
+        for j, body in enumerate(self.bodies):
+            if j:
+                back = np.array([math.cos(angles[j - 1]), math.sin(angles[j - 1])])
+                fwd = np.array([math.cos(angles[j]), math.sin(angles[j])])
+                centre = centre - back * self.link_length[j - 1] / 2 - fwd * self.link_length[j] / 2
+            body.position = (float(centre[0]), float(centre[1]))
+            body.angle = float(angles[j])
+            body.velocity, body.angular_velocity = (0.0, 0.0), 0.0
+        self.set_motor_angles(theta)
+        self.moved()
+
     def set_motor_angles(self, theta_m: np.ndarray) -> None:
         """Set the springs' motor-side angles (their rest angles) for the next substep."""
         self.rest = np.asarray(theta_m, dtype=float)
@@ -298,8 +329,12 @@ class PlanarWorld:
         for push in self.pushes:
             if push.start <= self.time < push.end:
                 body = self.bodies[push.link]
-                body.apply_force_at_world_point(push.force, body.position)
-                jx, jy = push.force[0] * h, push.force[1] * h
+                fx, fy = push.force
+                if push.frame == "link":
+                    c, s = math.cos(body.angle), math.sin(body.angle)
+                    fx, fy = c * fx - s * fy, s * fx + c * fy
+                body.apply_force_at_world_point((fx, fy), body.position)
+                jx, jy = fx * h, fy * h
                 px, py = body.position
                 acc = self._push[push.link]
                 acc[0] += jx

@@ -1,0 +1,257 @@
+"""The control loop: feedback -> tau_ext -> controller step -> setpoints, at a fixed rate.
+
+DESIGN section 3. Two clocks:
+- lockstep: the simulated modules advance one control period per SYNC, so the loop neither
+  sleeps nor holds a wall-clock deadline: it waits for every cycle's feedback, and a run is
+  deterministic;
+- realtime: each cycle starts at an absolute deadline t0 + k / rate (`time.perf_counter`). It
+  sleeps to 200 us before the deadline and spins the rest. The feedback deadline is a fraction
+  of the period. After an overrun the loop keeps its phase: it skips the periods it missed,
+  counts them, and steps the controller over the skipped time, as ros2_control's controller
+  manager does.
+
+Around the loop:
+- **Start.** The modules are enabled where they stand. The setpoints then blend from the
+  measured pose into the controller's over `ramp` seconds.
+- **Stop.** On a stop request or at the end of the run, the setpoints ramp to the straight
+  pose, and the modules are disabled (limp).
+- **Lost module.** A module whose feedback is missing for `lost_after` cycles in a row is lost.
+  The loop then disables every module at once (a safe stop, no ramp) and reports failure
+  (exit code 1 from the command line). It never carries on silently. A module that reports a
+  fault, an e-stop or an expired watchdog in its status gets the same safe stop.
+- **tau_ext** is the negated spring torque the modules report (see docs/controller.md). A
+  module whose feedback is missing this cycle keeps its last torque.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sea_modules.protocol.constants import Status
+
+from .interface import Controller
+
+TRIPPED = int(Status.FAULT | Status.ESTOP | Status.WATCHDOG)
+
+Sink = Callable[[str, float, dict], None]  # (topic, time in s, message)
+
+
+@dataclass
+class LoopConfig:
+    rate: float = 100.0
+    mode: str = "lockstep"  # or "realtime"
+    duration: float = 10.0  # s of control, ramps excluded; inf: until stopped
+    ramp: float = 2.0  # s, in and out
+    lost_after: int = 3  # consecutive missing cycles that make a module lost
+    feedback_fraction: float = 0.8  # realtime: feedback deadline as a fraction of the period
+    lockstep_timeout: float = 2.0  # s, lockstep: how long a feedback may take at all
+
+    def check(self) -> None:
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode must be lockstep or realtime, not {self.mode!r}")
+        if not self.rate > 0:
+            raise ValueError(f"rate must be positive, not {self.rate}")
+        if not self.duration > 0 or not self.ramp >= 0:
+            raise ValueError("duration must be positive and ramp non-negative")
+        if self.lost_after < 1:
+            raise ValueError(f"lost_after must be at least 1, not {self.lost_after}")
+
+
+@dataclass
+class LoopStats:
+    cycles: int = 0
+    overruns: int = 0  # periods skipped after a cycle ran late
+    missing_feedback: int = 0  # module-cycles without fresh feedback
+    period: list = field(default_factory=list)  # s, start to start (realtime)
+    execution: list = field(default_factory=list)  # s, start of cycle to setpoints computed
+    lateness: list = field(default_factory=list)  # s, start minus deadline (realtime)
+
+    def summary(self) -> dict:
+        def pct(xs, q):
+            return float(np.percentile(xs, q)) * 1e6 if xs else None
+        return {"cycles": self.cycles, "overruns": self.overruns,
+                "missing_feedback": self.missing_feedback,
+                "execution_us_p50": pct(self.execution, 50), "execution_us_p99": pct(self.execution, 99),
+                "lateness_us_p50": pct(self.lateness, 50), "lateness_us_p99": pct(self.lateness, 99),
+                "period_us_p50": pct(self.period, 50), "period_us_p99": pct(self.period, 99)}
+
+
+@dataclass
+class LoopResult:
+    ok: bool
+    reason: str  # "finished", "stopped", "lost module ..."
+    stats: LoopStats
+    sim_time: float
+
+
+class ControlLoop:
+    """Runs `controller` on the modules of `group` (a `sea_modules.ModuleGroup`)."""
+
+    def __init__(self, group, controller: Controller, config: LoopConfig, *,
+                 sink: Sink | None = None, on_ready: Callable[[], None] | None = None,
+                 on_alive: Callable[[], None] | None = None):
+        config.check()
+        if len(group.nodes) != controller.n_joints:
+            raise ValueError(f"the controller drives {controller.n_joints} joints, the bus has "
+                             f"{len(group.nodes)} modules")
+        self.group, self.controller, self.config = group, controller, config
+        self.sink = sink or (lambda topic, t, msg: None)
+        self.on_ready, self.on_alive = on_ready, on_alive
+        self.stats = LoopStats()
+        self.dt = 1.0 / config.rate
+        self.t = 0.0
+
+    # ------------------------------------------------------------------ helpers
+    def event(self, kind: str, text: str, level: str = "info", **extra) -> None:
+        self.sink("/events", self.t, {"level": level, "kind": kind, "text": text, **extra})
+
+    def _timeout(self) -> float:
+        c = self.config
+        return c.lockstep_timeout if c.mode == "lockstep" else c.feedback_fraction * self.dt
+
+    def _cycle(self, setpoints: np.ndarray):
+        fb = self.group.cycle(setpoints, timeout=self._timeout())
+        missing = ~fb.fresh
+        self.stats.missing_feedback += int(missing.sum())
+        self._missing_run = np.where(missing, self._missing_run + 1, 0)
+        self._torque = np.where(fb.fresh, fb.torque, self._torque)
+        return fb
+
+    def _tripped(self, fb) -> list[int]:
+        """Modules whose fresh feedback says they stopped obeying: fault, e-stop, watchdog."""
+        bad = (fb.status & TRIPPED) != 0
+        return [self.group.nodes[i] for i in np.flatnonzero(bad & fb.fresh)]
+
+    def _lost(self) -> list[int]:
+        return [self.group.nodes[i] for i in np.flatnonzero(self._missing_run >= self.config.lost_after)]
+
+    # ------------------------------------------------------------------ the run
+    def run(self, stop: threading.Event | None = None) -> LoopResult:
+        """Enable, run, stop; whatever goes wrong inside, the modules end disabled."""
+        try:
+            return self._run(stop or threading.Event())
+        except BaseException as exc:
+            self.event("error", f"the loop failed: {exc!r}; disabling the modules", level="error")
+            self._safe_stop()
+            raise
+
+    def _run(self, stop: threading.Event) -> LoopResult:
+        c, ctl, dt = self.config, self.controller, self.dt
+        n = ctl.n_joints
+        self._missing_run = np.zeros(n, dtype=int)
+        self._torque = np.zeros(n)
+        self.group.enable()
+        first = self._cycle(np.full(n, np.nan))  # where the joints stand
+        start_pose = np.where(first.fresh, first.position, 0.0)
+        theta_d = ctl.reset(0.0)
+        self.event("start", f"{ctl.name} on {n} modules, {c.mode} at {c.rate:g} Hz")
+        if self.on_ready:
+            self.on_ready()
+        ramp_cycles = int(round(c.ramp * c.rate))
+        total = ramp_cycles + int(round(c.duration * c.rate)) if np.isfinite(c.duration) else None
+        reason, ok = "finished", True
+        realtime = c.mode == "realtime"
+        t0 = time.perf_counter()
+        k = 0
+        last_start = None
+        alive_every = max(1, int(c.rate))
+        while total is None or k < total:
+            if stop.is_set():
+                reason = "stopped"
+                break
+            deadline = t0 + k * dt
+            if realtime:
+                _sleep_until(deadline)
+            start = time.perf_counter()
+            blend = min(1.0, k / ramp_cycles) if ramp_cycles else 1.0
+            setpoints = start_pose + blend * (theta_d - start_pose)
+            fb = self._cycle(setpoints)
+            lost = self._lost()
+            if lost:
+                self.event("lost", f"no feedback from node(s) {lost} for {c.lost_after} cycles: "
+                           "safe stop", level="error", nodes=lost)
+                self._safe_stop()
+                return LoopResult(False, f"lost module(s) {lost}", self.stats, self.t)
+            tripped = self._tripped(fb)
+            if tripped:
+                self.event("tripped", f"node(s) {tripped} report a fault, e-stop or watchdog "
+                           "expiry: safe stop", level="error", nodes=tripped)
+                self._safe_stop()
+                return LoopResult(False, f"module(s) {tripped} tripped", self.stats, self.t)
+            skipped = 0
+            if realtime:
+                behind = time.perf_counter() - (deadline + dt)
+                skipped = max(0, int(behind // dt) + 1) if behind > 0 else 0
+            theta_d = ctl.step(-self._torque, dt * (1 + skipped))
+            done = time.perf_counter()
+            self._record(k, fb, setpoints, start, done, deadline if realtime else None,
+                         last_start)
+            last_start = start
+            if skipped:
+                self.stats.overruns += skipped
+                self.event("overrun", f"cycle {k} ran {skipped} period(s) late", level="warning")
+            k += 1 + skipped
+            self.t = k * dt
+            self.stats.cycles += 1
+            if self.on_alive and k % alive_every == 0:
+                self.on_alive()
+        self._ramp_down(setpoints, realtime, t0, k)
+        self.group.disable()
+        self.event("stop", f"{reason}: ramped to straight and disabled")
+        return LoopResult(ok, reason, self.stats, self.t)
+
+    def _record(self, k, fb, setpoints, start, done, deadline, last_start) -> None:
+        st, ctl, t = self.stats, self.controller, self.t
+        st.execution.append(done - start)
+        if deadline is not None:
+            st.lateness.append(start - deadline)
+            if last_start is not None:
+                st.period.append(start - last_start)
+        self.sink("/joints", t, {"setpoint": setpoints.tolist(), "position": fb.position.tolist(),
+                                 "deflection": fb.deflection.tolist(),
+                                 "torque": fb.torque.tolist(), "status": fb.status.tolist(),
+                                 "fresh": fb.fresh.tolist()})
+        self.sink("/shape", t, {"names": list(ctl.names), "sigma_0": ctl.sigma_0.tolist(),
+                                "sigma_d": ctl.sigma_d.tolist(), "force": ctl.force.tolist(),
+                                "projected": ctl.projected.tolist()})
+        self.sink("/loop", t, {"cycle": k, "execution": done - start,
+                               "lateness": (start - deadline) if deadline is not None else 0.0,
+                               "period": (start - last_start) if last_start is not None else 0.0,
+                               "overruns": st.overruns, "missing": int((~fb.fresh).sum())})
+
+    def _ramp_down(self, setpoints: np.ndarray, realtime: bool, t0: float, k: int) -> None:
+        """Blend the setpoints to straight over `ramp`, still watching the feedback."""
+        c, dt = self.config, self.dt
+        steps = int(round(c.ramp * c.rate))
+        for i in range(1, steps + 1):
+            if realtime:
+                _sleep_until(t0 + (k + i) * dt)
+            self._cycle((1.0 - i / steps) * setpoints)
+            self.t += dt
+            if self._lost():
+                self.event("lost", f"no feedback from node(s) {self._lost()} while stopping",
+                           level="error", nodes=self._lost())
+                break
+
+    def _safe_stop(self) -> None:
+        """Disable every module now, without waiting for confirmations: e-stopped modules stay
+        latched, lost ones cannot answer, and the watchdog stops whoever misses this."""
+        try:
+            self.group.disable(wait=False)
+        except Exception as exc:  # the modules' watchdogs stop them anyway
+            self.event("error", f"disable failed during the safe stop: {exc!r}", level="error")
+
+
+def _sleep_until(deadline: float) -> None:
+    """Sleep to 200 us before `deadline`, then spin (shared/notes: about 1 us late)."""
+    while True:
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            return
+        if left > 0.0002:
+            time.sleep(left - 0.0002)

@@ -1,0 +1,85 @@
+"""An in-process bus with the simulated modules on its far side, answering in the sender's
+thread: no simulator thread, so no GIL hand-overs between the control loop and the physics.
+
+`pair(modules_factory)` returns the host's end, a python-can `BusABC` that `ModuleGroup` takes
+like any bus. Every frame the host sends goes straight to `SimulatedModules.deliver`, which
+acts on it at once: a SYNC advances the physics by one control period, as in lockstep. The
+modules' answers wait in the host end's queue for the driver's receiver. In a realtime loop the
+physics is therefore paced by the loop's own deadlines, one period per SYNC. `taps` are
+callables that see every frame in both directions, which is how the daemon logs raw frames.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable
+
+import can
+
+IDLE = 0.01  # s: how often silent modules get to run their clocks
+
+class HostEnd(can.BusABC):
+    def __init__(self, channel: str = "inprocess", **kwargs):
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.taps: list[Callable[[can.Message], None]] = []
+        self.modules = None  # set by pair(): anything with deliver(msg) and idle()
+        self._lock = threading.Lock()
+        self.channel_info = f"in-process simulated modules ({channel})"
+        super().__init__(channel=channel, **kwargs)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        for tap in self.taps:
+            tap(msg)
+        with self._lock:
+            self.modules.deliver(msg)
+
+    def _recv_internal(self, timeout: float | None):
+        """Wait for the modules' next frame. While nothing comes, let the modules keep their
+        own time (heartbeats, boot-up): a real module talks even when the host is silent."""
+        end = None if timeout is None else time.perf_counter() + timeout
+        while True:
+            try:
+                return self._queue.get_nowait(), False
+            except queue.Empty:
+                pass
+            with self._lock:
+                self.modules.idle()
+            left = IDLE if end is None else min(IDLE, end - time.perf_counter())
+            if left <= 0:
+                return None, False
+            try:
+                return self._queue.get(timeout=left), False
+            except queue.Empty:
+                continue
+
+    def answer(self, msg: can.Message) -> None:
+        """A frame from the modules."""
+        for tap in self.taps:
+            tap(msg)
+        self._queue.put(msg)
+
+
+class ModuleEnd(can.BusABC):
+    """The modules' end: what they send lands in the host's queue."""
+
+    def __init__(self, host: HostEnd, **kwargs):
+        self.host = host
+        self.channel_info = host.channel_info
+        super().__init__(channel=host.channel_info, **kwargs)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.host.answer(msg)
+
+    def _recv_internal(self, timeout: float | None):
+        return None, False  # frames reach the modules through deliver(), never here
+
+
+def pair(make_modules: Callable[[can.BusABC], object], channel: str = "inprocess"):
+    """(host bus, modules): `make_modules(bus)` builds the SimulatedModules on the modules' end."""
+    host = HostEnd(channel)
+    modules = make_modules(ModuleEnd(host))
+    host.modules = modules
+    modules.boot_in_process()
+    return host, modules

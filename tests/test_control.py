@@ -1,0 +1,279 @@
+"""The control daemon (`sea control`), its MCAP logs and `sea log`, end to end."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tools.cli import main
+from tools.mcaplog import is_finished, read_messages
+
+SEA = [sys.executable, "-m", "tools.cli"]
+STALL_PROOF = ["--watchdog-ms", "1000", "--lost-after", "50"]  # see the realtime test
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sea(*argv: str, **kw) -> subprocess.Popen:
+    return subprocess.Popen([*SEA, *argv], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def topics(path) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for topic, _, _ in read_messages(path):
+        out[topic] = out.get(topic, 0) + 1
+    return out
+
+
+def test_the_daemon_runs_the_embedded_snake_and_logs_it(tmp_path, capsys):
+    log = tmp_path / "run.mcap"
+    code = main(["control", "--sim", "pegs:1", "--duration", "2", "--ramp", "0.5",
+                 "--log", str(log), "--json"])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0 and summary["ok"] and summary["reason"] == "finished"
+    assert summary["loop"]["cycles"] == 250 and summary["loop"]["missing_feedback"] == 0
+    assert summary["distance_m"] > 0 and summary["cycles"] == pytest.approx(2.5 / (2 * 3.14159), rel=1e-3)
+    counts = topics(log)
+    assert is_finished(log)
+    assert counts["/joints"] == counts["/shape"] == counts["/loop"] == 250
+    assert counts["/can"] > 0 and counts["/world"] > 0 and counts["/events"] == 2
+    assert main(["log", "info", str(log), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["metadata"]["run"]["controller"] == "three-windows"
+    assert info["loop"]["cycles"] == 250 and info["finished"]
+
+
+def test_sea_log_exports_plots_and_dumps(tmp_path, capsys):
+    log = tmp_path / "run.mcap"
+    assert main(["control", "--sim", "free", "--duration", "1", "--ramp", "0.2",
+                 "--log", str(log)]) == 0
+    capsys.readouterr()
+    assert main(["log", "export", str(log), "--csv", "/joints", "-o", str(tmp_path / "j.csv")]) == 0
+    header = (tmp_path / "j.csv").read_text().splitlines()[0].split(",")
+    assert header[:3] == ["t", "setpoint[0]", "setpoint[1]"] and "torque[17]" in header
+    assert main(["log", "plot", str(log), "--preset", "shape", "-o", str(tmp_path / "s.png")]) == 0
+    assert main(["log", "plot", str(log), "--field", "/loop.execution",
+                 "-o", str(tmp_path / "l.png")]) == 0
+    assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
+    capsys.readouterr()
+    assert main(["log", "candump", str(log)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines and all(line.startswith("(") and " vcan0 " in line and "#" in line for line in lines)
+    # the shipped DBC decodes the dump (cantools' own command)
+    dump = subprocess.run([sys.executable, "-m", "cantools", "decode",
+                           str(ROOT / "sea_modules" / "sea_modules.dbc")],
+                          input="\n".join(lines[:300]) + "\n", capture_output=True, text=True)
+    assert "FEEDBACK_" in dump.stdout and "torque:" in dump.stdout
+    assert main(["log", "busload", str(log), "--json"]) == 0
+    load = json.loads(capsys.readouterr().out)
+    assert 20 < load[0]["load_pct"] < 45  # 24 frames a cycle at 100 Hz, 1 Mbit/s
+
+
+def test_bad_controller_input_exits_2_naming_it(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('controller = "three-windows"\nstifness = 3.0\n')
+    assert main(["control", "--sim", "free", "--controller", str(bad)]) == 2
+    assert "stifness" in capsys.readouterr().err
+    broken = tmp_path / "broken.toml"
+    broken.write_text('controller = "three-windows\n')
+    assert main(["control", "--sim", "free", "--controller", str(broken)]) == 2
+    assert "broken.toml" in capsys.readouterr().err
+    assert main(["control", "--sim", "free", "--controller", "ten-windows"]) == 2
+    assert "valid: serpenoid" in capsys.readouterr().err
+    assert main(["control", "--sim", "free", "--robot", "hexapod12",
+                 "--controller", "three-windows"]) == 2
+    assert "is for snake18" in capsys.readouterr().err
+
+    for bad_registers, named in (('[registers]\nspring_kk = 3\n', "spring_kk"),
+                                 ('[registers]\nserial_number = 3\n', "read-only"),
+                                 ('[registers]\ntorque_limit = 99\n', "torque_limit")):
+        path = tmp_path / "reg.toml"
+        path.write_text('controller = "three-windows"\n' + bad_registers)
+        assert main(["control", "--sim", "free", "--controller", str(path)]) == 2
+        assert named in capsys.readouterr().err
+    assert main(["control", "--sim", "free", "--set", "speed_limit"]) == 2
+    assert "REGISTER=VALUE" in capsys.readouterr().err
+
+
+def test_registers_from_toml_and_set_reach_the_modules(tmp_path, capsys):
+    """position_max written by the TOML's [registers] clamps what the simulated modules
+    track: the 1 rad wave then stays under it. --set overrides the file."""
+    def peak(*extra: str) -> float:
+        log = tmp_path / "reg.mcap"
+        assert main(["control", "--sim", "ideal", "--duration", "2", "--ramp", "0.5",
+                     "--no-can-log", "--log", str(log), *extra]) == 0
+        return max(max(m["position"]) for t, _, m in read_messages(log) if t == "/joints")
+
+    assert peak() > 0.8
+    toml = tmp_path / "clamped.toml"
+    toml.write_text('controller = "three-windows"\n[registers]\nposition_max = 0.3\n')
+    assert peak("--controller", str(toml)) < 0.31
+    assert 0.45 < peak("--controller", str(toml), "--set", "position_max=0.5") < 0.51
+    capsys.readouterr()
+
+
+def test_systemd_notify(tmp_path, monkeypatch):
+    path = str(tmp_path / "notify")
+    srv = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    srv.bind(path)
+    srv.settimeout(5)
+    monkeypatch.setenv("NOTIFY_SOCKET", path)
+    assert main(["control", "--sim", "ideal", "--duration", "1.5", "--ramp", "0.1"]) == 0
+    got = []
+    srv.settimeout(0.2)
+    try:
+        while True:
+            got.append(srv.recv(100).decode())
+    except socket.timeout:
+        pass
+    assert got[0] == "READY=1" and "WATCHDOG=1" in got and got[-1] == "STOPPING=1"
+
+
+def test_realtime_loop_keeps_its_deadlines(capsys):
+    # this VM stalls a bare Python loop by up to 0.1 s now and then (BENCHMARKS.md): a long
+    # watchdog and loss window keep such a stall from stopping the run
+    assert main(["control", "--sim", "ideal", "--realtime", "--rate", "100", "--duration", "1",
+                 "--ramp", "0.2", "--watchdog-ms", "1000", "--lost-after", "50", "--json"]) == 0
+    loop = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["loop"]
+    # a late cycle skips the periods it missed (phase kept): run + skipped = 120 periods
+    assert loop["cycles"] + loop["overruns"] == 120 and loop["overruns"] <= 10
+    assert loop["period_us_p50"] == pytest.approx(10000, rel=0.05)
+    assert loop["lateness_us_p50"] < 2000
+
+
+def wait_for_messages(log: Path, topic: str, count: int, timeout: float = 30) -> None:
+    end = time.time() + timeout
+    while time.time() < end:
+        if log.exists() and sum(1 for t, _, _ in read_messages(log) if t == topic) >= count:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"{log} never had {count} {topic} messages")
+
+
+def test_sigterm_mid_run_finishes_the_log(tmp_path):
+    log = tmp_path / "term.mcap"
+    proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
+               *STALL_PROOF)
+    wait_for_messages(log, "/joints", 200)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "stopped" in out and is_finished(log)
+    kinds = [m["kind"] for t, _, m in read_messages(log) if t == "/events"]
+    assert kinds[0] == "start" and kinds[-1] == "stop"
+
+
+def test_sigkill_mid_run_then_recover(tmp_path, capsys):
+    log, fixed = tmp_path / "killed.mcap", tmp_path / "fixed.mcap"
+    proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
+               *STALL_PROOF)
+    wait_for_messages(log, "/joints", 300)
+    proc.kill()
+    proc.wait(timeout=10)
+    assert not is_finished(log)
+    assert main(["log", "info", str(log)]) == 0  # reads an unfinished file
+    assert "UNFINISHED" in capsys.readouterr().out
+    assert main(["log", "recover", str(log), "-o", str(fixed)]) == 0
+    assert is_finished(fixed)
+    from mcap.reader import make_reader
+    with open(fixed, "rb") as f:  # a finished file: the summary reads, with every channel
+        summary = make_reader(f).get_summary()
+    assert summary.statistics.message_count >= 300 * 3
+    assert {c.topic for c in summary.channels.values()} >= {"/joints", "/shape", "/loop"}
+
+
+@pytest.fixture
+def hub():
+    port = _free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p",
+                             str(port), "-i", "virtual", "-c", f"hub{port}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _wait_port(port)
+    yield f"remote:ws://127.0.0.1:{port}"
+    proc.kill()
+    proc.wait()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_port(port: int, timeout: float = 10) -> None:
+    end = time.time() + timeout
+    while time.time() < end:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise AssertionError(f"no hub on port {port}")
+
+
+def test_daemon_and_simulator_in_separate_processes(hub, tmp_path):
+    sim = sea("sim", "--bus", hub, "--world", "hex:0.25")
+    try:
+        time.sleep(1.5)
+        log = tmp_path / "two.mcap"
+        ctl = sea("control", "--bus", hub, "--lockstep", "--duration", "1.5", "--ramp", "0.3",
+                  "--log", str(log), "--json")
+        out, err = ctl.communicate(timeout=120)
+        assert ctl.returncode == 0, err
+        summary = json.loads(out.strip().splitlines()[-1])
+        assert summary["loop"]["cycles"] == 180 and summary["loop"]["missing_feedback"] == 0
+        assert topics(log)["/can"] > 0
+    finally:
+        sim.send_signal(signal.SIGINT)
+        sim.communicate(timeout=30)
+
+
+def test_a_killed_simulator_makes_a_safe_stop(hub, tmp_path):
+    # realtime across processes through the websocket hub: about 42 frames a cycle, each a
+    # websocket message, so 25 Hz rather than 100
+    sim = sea("sim", "--bus", hub, "--mode", "realtime", "--rate", "25")
+    time.sleep(1.5)
+    log = tmp_path / "lost.mcap"
+    ctl = sea("control", "--bus", hub, "--rate", "25", "--duration", "inf", "--log", str(log))
+    try:
+        wait_for_messages(log, "/joints", 60)
+    finally:
+        sim.kill()
+        sim.wait()
+    out, err = ctl.communicate(timeout=60)
+    assert ctl.returncode == 1, (out, err)
+    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    assert any(e["kind"] == "lost" and e["level"] == "error" for e in events), events
+    assert is_finished(log)
+
+
+def test_a_tripped_module_makes_a_safe_stop(tmp_path, capsys):
+    """An e-stop pressed by someone else mid-run: the modules latch it and report it in their
+    status; the daemon stops at once, exit 1, with the event in the log."""
+    import threading
+
+    from tools import control
+
+    log = tmp_path / "estop.mcap"
+    real = control.ControlLoop._record
+
+    def record(self, k, fb, *rest):
+        if k == 150:
+            threading.Thread(target=self.group.estop, daemon=True).start()
+        return real(self, k, fb, *rest)
+
+    control.ControlLoop._record = record
+    try:
+        code = main(["control", "--sim", "ideal", "--duration", "5", "--log", str(log)])
+    finally:
+        control.ControlLoop._record = real
+    assert code == 1 and "tripped" in capsys.readouterr().out
+    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    assert events[-1]["kind"] == "tripped" and events[-1]["nodes"]

@@ -1,0 +1,155 @@
+"""The paper's experiments (`sea experiment`): their parts, and short runs end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from controller.registry import build
+from sim.planar import PlanarBackend
+from sim.planar.pegs import free
+from sim.planar.world import Push
+from tools.cli import main
+from tools.control import Session, run_session
+from tools.experiments import calibrate
+from tools.experiments.body import chain, crest_push, lateral_offsets, link_of_arc
+from tools.experiments.stats import mean_sd, paired_permutation
+
+
+def test_paired_permutation_exact_values():
+    # five pairs, every difference negative: only the all-minus and all-plus patterns are as
+    # extreme, 2 of 32
+    mean, p = paired_permutation([1, 2, 3, 4, 5], [2, 3, 4, 5, 6])
+    assert mean == -1.0 and p == pytest.approx(2 / 32)
+    # differences +1, -1 cancel: every pattern is at least as extreme as a mean of 0
+    assert paired_permutation([1, 2], [2, 1]) == (0.0, 1.0)
+    assert mean_sd([1.0, 3.0]) == (2.0, pytest.approx(math.sqrt(2)))
+    assert mean_sd([4.0]) == (4.0, 0.0)
+    with pytest.raises(ValueError):
+        paired_permutation([], [])
+
+
+def test_the_chain_is_the_simulators_body():
+    """body.chain, which places the presses, matches the pymunk world posed the same way."""
+    theta = build("three-windows", {"omega": 0.0}).reset(0.0)[0::2]
+    be = PlanarBackend(free(), initial_joints=theta)
+    assert np.allclose(be.world.joint_angles(), theta, atol=1e-12)
+    sim = be.world.link_positions()
+    ours, angles = chain(theta)
+    # the same shape up to where the head lies: head at the origin along +x in ours
+    head, a0 = sim[0], be.world.link_angles()[0]
+    rot = np.array([[math.cos(a0), -math.sin(a0)], [math.sin(a0), math.cos(a0)]])
+    assert np.allclose(head + ours @ rot.T, sim, atol=1e-9)
+    # laid down, the springs are at rest: no torque before anything moves
+    assert np.allclose(be.spring_torque(), 0.0)
+
+
+def test_a_crest_press_points_at_the_axis_and_turns_with_the_link():
+    theta = build("three-windows", {"omega": 0.0}).reset(0.0)[0::2]
+    offset, normal, angles = lateral_offsets(theta)
+    push = crest_push(theta, link_of_arc(math.pi, theta.size), 4.0, 1.0, 2.0)
+    assert abs(offset[push.link]) == np.abs(offset[push.link - 1:push.link + 2]).max()
+    c, s = math.cos(angles[push.link]), math.sin(angles[push.link])
+    world = np.array([c * push.force[0] - s * push.force[1], s * push.force[0] + c * push.force[1]])
+    assert np.linalg.norm(world) == pytest.approx(4.0)
+    assert np.sign(world @ normal) == -np.sign(offset[push.link])  # towards the axis
+    assert [link_of_arc(m, 9) for m in (math.pi / 3, math.pi, 5 * math.pi / 3)] == [2, 5, 8]
+
+
+def test_a_link_frame_push_follows_the_link():
+    """On a frictionless floor a push of (0, F) in a link's frame accelerates that link along
+    its own left normal, however the link lies."""
+    be = PlanarBackend(free(), initial_joints=np.full(9, 0.3), ground_friction=0.0)
+    link = 4
+    angle = be.world.link_angles()[link]
+    be.world.add_push(Push(link, (0.0, 2.0), 0.0, 1.0, frame="link"))
+    before = be.world.link_positions()[link]
+    be.step(0.01)
+    moved = be.world.link_positions()[link] - before
+    left = np.array([-math.sin(angle), math.cos(angle)])
+    assert moved @ left > 0.9 * np.linalg.norm(moved) > 0
+    with pytest.raises(ValueError, match="frame"):
+        Push(0, (0.0, 1.0), 0.0, 1.0, frame="body")
+
+
+def test_a_sessions_end_condition_stops_the_run_and_the_metric():
+    def after_one_second(backend):
+        return "enough" if backend.time >= 1.0 else None
+
+    summary = run_session(Session(build("three-windows"), sim="pegs:3", duration=20, ramp=0.5,
+                                  until=after_one_second))
+    assert summary["exit"] == 0 and summary["reason"] == "enough"
+    assert 1.0 <= summary["control_time_s"] <= 1.2
+    assert summary["cycles"] == pytest.approx(summary["control_time_s"] / (2 * math.pi), abs=1e-3)
+
+
+def test_fig2_whole_body_compliance(tmp_path, capsys):
+    """A_d gives way under the press and comes back (the issue's checks, computed from the
+    daemon's own log)."""
+    assert main(["experiment", "fig2", "--out", str(tmp_path), "--json", "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] and len(report["checks"]) == 2
+    for f in ("fig2.png", "fig2.json", "fig2.csv", "fig2.mcap"):
+        assert (tmp_path / "fig2" / f).stat().st_size > 0
+    rows = (tmp_path / "fig2" / "fig2.csv").read_text().splitlines()
+    assert rows[0].startswith("t,sigma_d[kappa],sigma_d[A1]") and len(rows) > 900
+
+
+def test_fig5_windows_answer_where_pressed(tmp_path, capsys):
+    main(["experiment", "fig5", "--out", str(tmp_path), "--json", "--no-progress"])
+    checks = {c["check"]: c["passed"] for c in json.loads(capsys.readouterr().out)["checks"]}
+    assert len(checks) == 7
+    # what holds in this simulator (docs/experiments.md says why the back window does not)
+    for text, passed in checks.items():
+        if text.startswith(("A_1 falls", "A_2 falls", "A_3, untouched", "all return")):
+            assert passed, text
+    assert (tmp_path / "fig5" / "fig5.png").stat().st_size > 0
+
+
+def test_fig10_short_variant_runs_every_controller(tmp_path, capsys):
+    """CI's short fig10: one board, short trials, on a pool of two processes."""
+    assert main(["experiment", "fig10", "--trials", "1", "--time", "6", "--jobs", "2",
+                 "--seed", "7", "--out", str(tmp_path), "--json", "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert list(report["table"]) == ["cpg", "cpg-force", "single-amplitude", "three-windows",
+                                     "six-windows", "nine-windows"]
+    doc = json.loads((tmp_path / "fig10" / "fig10.json").read_text())
+    for trial in doc["trials"]:
+        assert trial["seed"] == 7 and trial["time_s"] == pytest.approx(6.0)
+        assert 0 < trial["distance_m"] and trial["cycles_per_m"] == pytest.approx(
+            trial["cycles"] / trial["distance_m"], rel=1e-2)
+        assert trial["cycles"] == pytest.approx(6.0 / (2 * math.pi), rel=1e-3)
+    offsets = calibrate.load_offsets()
+    by = {t["controller"]: t for t in doc["trials"]}
+    assert by["nine-windows"]["constants"] == {"friction_offset": offsets["nine-windows"]}
+    assert by["cpg"]["constants"] == {}
+    assert len((tmp_path / "fig10" / "fig10.csv").read_text().splitlines()) == 7
+    assert (tmp_path / "fig10" / "fig10.png").stat().st_size > 0
+
+
+def test_calibration_measures_an_offset_and_checks_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(calibrate, "CONTROLLERS", ("nine-windows",))
+    monkeypatch.setattr(calibrate, "OFFSETS", tmp_path / "offsets.json")
+    with pytest.raises(ValueError, match="sea experiment calibrate"):
+        calibrate.load_offsets()
+    assert main(["experiment", "calibrate", "--cycles", "1", "--write", "--out", str(tmp_path),
+                 "--json", "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    (run,) = report["runs"]
+    assert math.isfinite(run["friction_offset"])
+    assert run["friction_offset"] == pytest.approx(np.mean(run["per_parameter_mean"]), abs=1e-6)
+    assert abs(run["mean_sigma_deviation_with_offset"]) < 0.05
+    assert calibrate.load_offsets() == {"nine-windows": round(run["friction_offset"], 6)}
+
+
+def test_bad_experiment_options_exit_2(tmp_path, capsys):
+    assert main(["experiment", "fig11", "--out", str(tmp_path)]) == 2
+    assert "valid: fig2, fig5, fig10, calibrate" in capsys.readouterr().err
+    assert main(["experiment", "fig2", "--trials", "3", "--out", str(tmp_path)]) == 2
+    assert "--trials is for fig10" in capsys.readouterr().err
+    assert main(["experiment", "fig10", "--jobs", "0", "--out", str(tmp_path)]) == 2
+    assert main(["experiment", "fig10", "--time", "1", "--out", str(tmp_path)]) == 2
+    assert "--time" in capsys.readouterr().err

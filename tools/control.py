@@ -1,0 +1,405 @@
+"""`sea control`: the control daemon, on real modules, on an external bus, or on the embedded
+simulator.
+
+    sea control --sim pegs:3 --controller three-windows --duration 60 --log run.mcap
+    sea control --bus socketcan:can0 --controller my.toml --duration inf --log run.mcap
+
+The daemon:
+1. discovers the robot's modules (all must answer);
+2. writes their configuration, then enables them;
+3. runs `controller.loop.ControlLoop`;
+4. on SIGINT/SIGTERM, or at the end, ramps to the straight pose, disables the modules and
+   finishes the log.
+
+Exit code 0 when the run finished or was stopped, 1 when it failed its purpose (a lost module,
+a safe stop, modules missing at discovery), 2 for bad usage or configuration. It speaks
+systemd's notify protocol when NOTIFY_SOCKET is set (packaging/sea-control.service).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shlex
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import can
+import numpy as np
+
+from controller.interface import Controller
+from controller.loop import ControlLoop, LoopConfig, LoopResult
+from controller.notify import Notifier
+from controller.registry import available, build, from_table, parse_toml
+from sea_modules import ModuleGroup
+from sea_modules.bus import open_bus
+from sea_modules.driver import DriverError
+from sea_modules.protocol.registers import register as find_register
+
+from .mcaplog import McapLog
+
+DEFAULT_CONTROLLER = {"snake18": "three-windows", "hexapod12": "hexapod-anti-compliant"}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("control", help="run a controller on the modules (real or simulated)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--bus", help="modules on this bus: socketcan:can0, remote:ws://127.0.0.1:P")
+    where.add_argument("--sim", metavar="WORLD",
+                       help="embedded simulator: ideal | free | pegs:SEED | lattice:SPACING | "
+                            "hex:SPACING (planar worlds are snake18's)")
+    p.add_argument("--robot", choices=sorted(DEFAULT_CONTROLLER), default="snake18")
+    p.add_argument("--controller", default=None,
+                   help=f"a name ({', '.join(available())}) or a TOML file")
+    p.add_argument("--rate", type=float, default=100.0, help="control rate, Hz")
+    p.add_argument("--duration", type=float, default=10.0,
+                   help="seconds of control after the ramp-in ('inf': until stopped)")
+    p.add_argument("--ramp", type=float, default=2.0, help="ramp in and out, s")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--realtime", action="store_true",
+                       help="with --sim: run the simulator and the loop on the wall clock")
+    clock.add_argument("--lockstep", action="store_true",
+                       help="with --bus: the modules are a lockstep simulator (wait for feedback)")
+    p.add_argument("--lost-after", type=int, default=3,
+                   help="cycles of missing feedback that make a module lost")
+    p.add_argument("--watchdog-ms", type=float, default=None,
+                   help="the modules' watchdog (default: 50 ms or 5 periods, the longer)")
+    p.add_argument("--set", action="append", default=[], metavar="REGISTER=VALUE",
+                   help="write a register on every module before enabling (repeatable; "
+                        "over the controller TOML's [registers] table)")
+    p.add_argument("--log", metavar="FILE.mcap", help="write an MCAP log")
+    p.add_argument("--no-can-log", action="store_true", help="leave raw frames out of the log")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def load_controller(spec: str | None, robot: str) -> tuple[Controller, dict[str, float]]:
+    """The controller, by name or from a TOML file, and the module registers to write: the
+    file's `[registers]` table (name = value, or a list with one value per module)."""
+    name = spec or DEFAULT_CONTROLLER[robot]
+    registers: dict = {}
+    if name.endswith(".toml"):
+        try:
+            text = open(name).read()
+        except OSError as exc:
+            raise ValueError(f"{name}: cannot read it ({exc.strerror})") from None
+        table = parse_toml(text, name)
+        registers = table.pop("registers", {})
+        if not isinstance(registers, dict):
+            raise ValueError(f"{name}: registers must be a table ([registers])")
+        ctl = from_table(table, name)
+    else:
+        ctl = build(name)
+    if ctl.robot != robot:
+        raise ValueError(f"controller {ctl.name!r} is for {ctl.robot}, not {robot}")
+    return ctl, registers
+
+
+def module_registers(from_file: dict, settings: list[str], n_modules: int,
+                     watchdog_ms: float) -> dict[str, float | list[float]]:
+    """What `sea control` writes before enabling: the watchdog, the TOML's [registers], then
+    every --set NAME=VALUE. Each name and value is checked here, before any module is touched:
+    a ValueError names the register and what it accepts."""
+    values: dict = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected REGISTER=VALUE")
+        try:
+            values[key.strip()] = float(text)
+        except ValueError:
+            raise ValueError(f"--set {item!r}: {text!r} is not a number") from None
+    merged = {**{"watchdog_ms": watchdog_ms}, **from_file, **values}
+    for key, value in merged.items():
+        try:
+            reg = find_register(key)
+        except KeyError as exc:
+            raise ValueError(exc.args[0]) from None
+        if not reg.writable:
+            raise ValueError(f"register {key!r} is read-only")
+        per = value if isinstance(value, list) else [value]
+        if len(per) not in (1, n_modules) or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) for v in per):
+            raise ValueError(f"register {key!r}: expected a number or a list of {n_modules}, "
+                             f"got {value!r}")
+        for v in per:
+            reg.check(float(v))
+    return merged
+
+
+class CanCapture(can.Listener):
+    """Every frame seen on the bus, handed to the log in batches of about 0.1 s: [time on the
+    run's clock, arbitration id, data as hex]. The run's clock is the loop's (simulated time in
+    lockstep), so bus load per second is per second of the robot's time; frames within one
+    cycle keep their order 1 us apart."""
+
+    def __init__(self, log: McapLog, clock):
+        self.log, self.clock = log, clock
+        self._frames: list = []
+        self._batch_start = 0.0
+        self._last = -1.0
+        self.count = 0
+
+    def on_message_received(self, msg: can.Message) -> None:
+        # on the loop's thread (in-process bus): keep it to a tuple, the writer makes the JSON
+        t = max(self.clock(), self._last + 1e-6)
+        self._last = t
+        self._frames.append((t, msg.arbitration_id, bytes(msg.data)))
+        self.count += 1
+        if t - self._batch_start >= 0.1:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._frames:
+            frames, self._frames = self._frames, []
+            self._batch_start = frames[-1][0]
+            self.log.write("/can", frames[0][0], frames)
+
+
+@dataclass
+class Session:
+    """One run of the daemon, as `sea control` makes it from its options; experiments build
+    their own (pushes, an end condition, a controller with its constants)."""
+
+    controller: Controller
+    robot: str = "snake18"
+    sim: str | None = None  # embedded simulator world, or None for `bus`
+    bus: str | None = None
+    rate: float = 100.0
+    duration: float = 10.0
+    ramp: float = 2.0
+    realtime: bool = False
+    lockstep: bool = False  # with bus: the far side is a lockstep simulator
+    lost_after: int = 3
+    registers: dict = field(default_factory=dict)  # written before enabling (watchdog included)
+    log: str | None = None
+    can_log: bool = True
+    pushes: list = field(default_factory=list)  # sim.planar.Push, on the embedded planar world
+    until: Callable | None = None  # until(backend) -> reason or None, checked every 0.1 s
+    metadata: dict = field(default_factory=dict)  # extra MCAP metadata records
+    world_options: dict = field(default_factory=dict)  # to the planar backend: ground_friction,
+    #   initial_joints, ...
+
+    @property
+    def mode(self) -> str:
+        return "lockstep" if (self.sim and not self.realtime) or self.lockstep else "realtime"
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.rate > 0 or not args.duration > 0 or args.ramp < 0 or args.lost_after < 1:
+        raise ValueError("--rate and --duration must be positive, --ramp non-negative, "
+                         "--lost-after at least 1")
+    if args.realtime and not args.sim:
+        raise ValueError("--realtime is for the embedded simulator (--sim)")
+    controller, file_registers = load_controller(args.controller, args.robot)
+    watchdog = args.watchdog_ms or max(50.0, 5000.0 / args.rate)
+    session = Session(controller, args.robot, sim=args.sim, bus=args.bus, rate=args.rate,
+                      duration=args.duration, ramp=args.ramp, realtime=args.realtime,
+                      lockstep=args.lockstep, lost_after=args.lost_after,
+                      registers=module_registers(file_registers, args.set,
+                                                 controller.n_joints, watchdog),
+                      log=args.log, can_log=not args.no_can_log)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    summary = run_session(session, stop)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print(summary)
+    return summary["exit"]
+
+
+def run_session(s: Session, stop: threading.Event | None = None) -> dict:
+    """Discover, configure, enable, run the loop, stop, finish the log: the daemon's run.
+    Returns the summary; its "exit" is the command's exit code (0 done, 1 failed)."""
+    stop = stop or threading.Event()
+    controller = s.controller
+    if not s.registers:
+        s.registers = {"watchdog_ms": max(50.0, 5000.0 / s.rate)}
+    sim = backend = None
+    bus_spec = s.bus
+    if s.sim:
+        from sim.inprocess import pair
+        from sim.robots import ROBOTS, planar_backend
+        from sim.server import SimulatedModules
+        spec = ROBOTS[s.robot]
+        if s.sim != "ideal":
+            backend = planar_backend(spec, s.sim, record_every=0, **s.world_options)
+            for push in s.pushes:
+                backend.world.add_push(push)
+        elif s.pushes:
+            raise ValueError("pushes need a planar world, not the ideal joints")
+        # the embedded simulator answers in the loop's own thread (sim.inprocess): one control
+        # period of physics per SYNC, paced by the loop's deadlines when --realtime
+        bus_spec, sim = pair(lambda end: SimulatedModules(end, spec, backend=backend,
+                                                          rate=s.rate, mode="lockstep"))
+    lockstep = s.mode == "lockstep"
+    if not lockstep:
+        # A thread waiting for the GIL asks its holder to drop it after the switch interval,
+        # 5 ms by default: a whole period at 200 Hz. The loop shares the process with the
+        # driver's receiver and the log writer, so ask sooner.
+        sys.setswitchinterval(0.0005)
+    notify = Notifier()
+    log = capture = listener = notifier = None
+    loop = None
+    n = controller.n_joints
+    end = Ending(backend, s.until, stop)
+    try:
+        if s.log:
+            meta = _metadata(s, controller)
+            if backend is not None:
+                pegs = backend.world.pegs
+                meta["world"] = {"spec": s.sim, "radius": pegs.radius,
+                                 "pegs": json.dumps(pegs.centres.round(5).tolist())}
+            log = McapLog(s.log, metadata=meta)
+        group = ModuleGroup(bus_spec, range(1, n + 1),
+                            feedback_timeout=2.0 if lockstep else 0.8 / s.rate)
+        try:
+            if log and s.can_log:
+                capture = CanCapture(log, lambda: loop.t if loop else 0.0)
+                if sim is not None:
+                    bus_spec.taps.append(capture.on_message_received)
+                else:
+                    listener = open_bus(bus_spec)
+                    notifier = can.Notifier(listener, [capture])
+            try:
+                group.discover(strict=True)
+                group.configure(s.registers)
+            except DriverError as exc:  # missing modules, or a register a module refused
+                print(f"sea control: {exc}", file=sys.stderr)
+                if log:
+                    log.write("/events", 0.0, {"level": "error", "kind": "setup",
+                                               "text": str(exc)})
+                return {"exit": 1, "ok": False, "reason": f"setup: {exc}", "log": s.log}
+            config = LoopConfig(rate=s.rate, mode="lockstep" if lockstep else "realtime",
+                                duration=s.duration, ramp=s.ramp, lost_after=s.lost_after)
+            loop = ControlLoop(group, controller, config, sink=_sink(log, backend, s.rate, end),
+                               on_ready=notify.ready, on_alive=notify.alive)
+            t_wall = time.perf_counter()
+            result = loop.run(stop)
+            wall = time.perf_counter() - t_wall
+        finally:
+            notify.stopping()
+            if notifier is not None:
+                notifier.stop()
+                listener.shutdown()
+            if capture is not None:
+                capture.flush()
+            group.close()
+    finally:
+        if sim is not None:
+            sim.bus.shutdown()
+            bus_spec.shutdown()
+        if log is not None:
+            log.close()
+    summary = _summary(s, controller, result, wall, backend, end)
+    summary["exit"] = 0 if result.ok else 1
+    return summary
+
+
+class Ending:
+    """Watches the run from the loop's sink: where control ended (the last control cycle
+    before the ramp-out, for the run's metrics), and the session's own end condition."""
+
+    def __init__(self, backend, until, stop: threading.Event):
+        self.backend, self.until, self.stop = backend, until, stop
+        self.reason: str | None = None
+        self.time = 0.0  # s on the run's clock at the end of the last control cycle
+        self.path_len = 1  # centre-of-mass samples then
+
+    def control_cycle(self, t: float, cycle: int, every: int) -> None:
+        self.time = t
+        if self.backend is not None:
+            self.path_len = len(self.backend.path)
+            if self.until is not None and self.reason is None and cycle % every == 0:
+                self.reason = self.until(self.backend)
+                if self.reason:
+                    self.stop.set()
+
+
+def _sink(log: McapLog | None, backend, rate: float, end: Ending):
+    """Where the loop's messages go: the log, plus the planar world's pose at 10 Hz; and the
+    run's end watch. The loop sends /loop only for control cycles, not for the ramp-out."""
+    every = max(1, int(round(rate / 10)))
+
+    def sink(topic: str, t: float, message: dict) -> None:
+        if topic == "/loop":  # t is the cycle's start: control has lasted to its end
+            end.control_cycle(t + 1.0 / rate, message["cycle"], every)
+        if log is None:
+            return
+        log.write(topic, t, message)
+        if backend is not None and topic == "/loop" and message["cycle"] % every == 0:
+            world = backend.world
+            log.write("/world", t, {"modules": world.module_positions().round(5).tolist(),
+                                    "com": world.centre_of_mass().round(5).tolist()})
+    return sink
+
+
+def _metadata(s: Session, controller: Controller) -> dict:
+    from .cli import _version
+    meta = {"run": {"command": shlex.join(sys.argv), "robot": s.robot,
+                    "controller": controller.name, "bus": s.bus or f"sim:{s.sim}",
+                    "mode": s.mode, "rate": s.rate, "version": _version(),
+                    "parameters": " ".join(controller.names),
+                    "registers": json.dumps(s.registers)},
+            "controller": _constants(controller)}
+    if s.pushes:
+        meta["pushes"] = {"pushes": json.dumps([vars(p) for p in s.pushes])}
+    meta.update(s.metadata)
+    return meta
+
+
+def _constants(controller: Controller) -> dict:
+    out = {"name": controller.name}
+    dyn = getattr(controller, "dynamics", None)
+    for attr in ("mass", "damping", "stiffness"):
+        if dyn is not None and hasattr(dyn, attr):
+            out[attr] = json.dumps(np.asarray(getattr(dyn, attr)).tolist())
+    return out
+
+
+def _summary(s: Session, controller, result: LoopResult, wall: float, backend,
+             end: Ending) -> dict:
+    out = {"ok": result.ok, "reason": end.reason or result.reason, "controller": controller.name,
+           "robot": s.robot, "simulated_or_run_time_s": round(result.sim_time, 4),
+           "control_time_s": round(end.time, 4), "wall_s": round(wall, 3),
+           "loop": result.stats.summary(), "log": s.log}
+    if backend is not None:
+        # section VI's metric over the control time (ramp-in included, ramp-out not): cycles
+        # are nominal waves passed head to tail, omega t / 2 pi; distance the arc length of the
+        # centre of mass's path
+        omega = abs(getattr(controller, "omega", 0.0))
+        cycles = omega * end.time / (2 * math.pi)
+        path = np.asarray(backend.path[: end.path_len])
+        dist = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        out.update({"distance_m": round(dist, 4), "cycles": round(cycles, 3),
+                    "cycles_per_m": round(cycles / dist, 3) if dist > 0 else None,
+                    "displacement_m": np.round(path[-1] - path[0], 4).tolist()})
+    return out
+
+
+def _print(s: dict) -> None:
+    loop = s["loop"]
+    print(f"sea control: {s['reason']} after {s['simulated_or_run_time_s']:.2f} s "
+          f"({s['wall_s']:.1f} s wall), {s['controller']} on {s['robot']}")
+    if "distance_m" in s:
+        print(f"  distance {s['distance_m']:.3f} m, cycles {s['cycles']:.2f}, cycles per metre "
+              f"{s['cycles_per_m']}")
+    ex = loop["execution_us_p50"]
+    print(f"  loop: {loop['cycles']} cycles, execution p50 {ex:.0f} us" if ex is not None else
+          f"  loop: {loop['cycles']} cycles", end="")
+    if loop["lateness_us_p50"] is not None:
+        print(f", lateness p50 {loop['lateness_us_p50']:.0f} us p99 "
+              f"{loop['lateness_us_p99']:.0f} us", end="")
+    print(f", overruns {loop['overruns']}, missing feedback {loop['missing_feedback']}")
+    if s["log"]:
+        print(f"  log: {s['log']}")
+
+

@@ -1,0 +1,98 @@
+"""`sea experiment NAME`: the paper's experiments in simulation (tools/experiments).
+
+    sea experiment fig2                       # Fig. 2: whole-body amplitude compliance
+    sea experiment fig5                       # Fig. 5: three activation windows
+    sea experiment calibrate --write          # section VI's friction offset, for fig10
+    sea experiment fig10 --jobs 2             # Fig. 10: 6 controllers x 5 peg boards
+    sea experiment fig10 --trials 1 --time 10 # a short variant
+
+Every run is the daemon driving the embedded simulated snake over CAN in lockstep. Each
+writes its MCAP logs, a results file (JSON and CSV) and a PNG figure under --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+from pathlib import Path
+
+from .experiments import EXPERIMENTS
+from .experiments.runner import run_trials
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("experiment", help="reproduce the paper's experiments in simulation",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", help=f"one of {', '.join(EXPERIMENTS)}")
+    p.add_argument("--trials", type=int, help="fig10: peg boards per controller (5)")
+    p.add_argument("--seed", type=int, help="fig10: the first board's seed (1000)")
+    p.add_argument("--time", type=float, help="fig10: the longest trial, s (120)")
+    p.add_argument("--controllers", help="fig10: comma-separated names instead of the paper's "
+                                         "six (e.g. serpenoid,cpg)")
+    p.add_argument("--cycles", type=int, help="calibrate: whole cycles measured (8)")
+    p.add_argument("--write", action="store_true",
+                   help="calibrate: write tools/experiments/friction_offsets.json")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (1: in this one)")
+    p.add_argument("--out", default="results", help="folder for logs, results and figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=run)
+
+
+ONLY = {"trials": "fig10", "seed": "fig10", "time": "fig10", "controllers": "fig10",
+        "cycles": "calibrate",
+        "write": "calibrate"}
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {args.name!r}; valid: {', '.join(EXPERIMENTS)}")
+    for option, owner in ONLY.items():
+        if getattr(args, option) not in (None, False) and args.name != owner:
+            raise ValueError(f"--{option} is for {owner}, not {args.name}")
+    for option in ("trials", "cycles", "jobs"):
+        value = getattr(args, option)
+        if value is not None and value < 1:
+            raise ValueError(f"--{option} must be at least 1, not {value}")
+    if args.time is not None and not args.time > 2.0:
+        raise ValueError(f"--time must be longer than the 2 s ramp-in, not {args.time:g}")
+    args.out = str(Path(args.out).resolve() / args.name)
+    module = importlib.import_module(f"tools.experiments.{args.name}")
+    if args.name == "fig10":
+        module.load_offsets()  # fail before any trial runs
+    trials = module.trials(args)
+    results = run_trials(trials, jobs=args.jobs, progress=not args.no_progress)
+    report = module.report(trials, results, args)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        _print(report)
+    return 1 if report.get("passed") is False else 0
+
+
+def _print(report: dict) -> None:
+    name = report["experiment"]
+    print(f"sea experiment {name}:")
+    for c in report.get("checks", []):
+        print(f"  {'PASS' if c['passed'] else 'FAIL'}  {c['check']}: {c['measured']}")
+    if name == "fig10":
+        for c, row in report["table"].items():
+            print(f"  {c:17s} cycles/m {row['mean']:6.2f} +- {row['sd']:5.2f}  "
+                  f"({', '.join(f'{x:.2f}' for x in row['trials'])})")
+        for claim, rows in report["claims"].items():
+            for r in rows:
+                print(f"  {claim}: {r['better']} < {r['worse']}: {r['mean_difference']:+.2f} "
+                      f"cycles/m, {r['wins']}/{r['pairs']} boards, p = {r['p_two_sided']:.3f} "
+                      f"({'the paper' if r['papers_direction'] else 'not the paper'}'s "
+                      "direction)")
+    if name == "calibrate":
+        for r in report["runs"]:
+            without = r["mean_sigma_deviation_without_offset"]
+            print(f"  {r['controller']:17s} F_offset {r['friction_offset']:+.4f}; mean sigma_d "
+                  f"- sigma_0 with it {100 * r['mean_sigma_deviation_with_offset']:+.1f} % of "
+                  f"sigma_0" + (f", without {100 * without:+.1f} %" if without is not None else ""))
+        if report["written"]:
+            print(f"  wrote {report['written']}")
+    for f in report.get("files", []):
+        print(f"  {f}")

@@ -1,0 +1,11 @@
+"""The paper's experiments, reproduced through the whole stack (`sea experiment NAME`).
+
+Each experiment is a module with `trials(opts) -> [Trial]`, `run(trial) -> dict` (in a
+worker process) and `report(trials, results, opts) -> dict` (tables, figures, checks):
+- fig2: whole-body amplitude compliance under a press (section IV-A);
+- fig5: three activation windows pressed in turn (section IV-B);
+- fig10: the six controllers on randomized peg arrays (section VI);
+- calibrate: the friction offset F_offset that fig10 uses (section VI's procedure).
+"""
+
+EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate")

@@ -1,0 +1,40 @@
+"""One experiment run: the daemon (`tools.control.run_session`) on the embedded simulator,
+in lockstep over its in-process CAN bus, writing an MCAP log that the experiment then reads."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from controller.registry import build
+from tools.control import Session, run_session
+from tools.mcaplog import read_messages
+
+
+def daemon_run(controller: str, constants: dict, world: str, duration: float, log: Path, *,
+               ramp: float = 1.0, pushes=(), until=None, can_log: bool = False,
+               metadata: dict | None = None, world_options: dict | None = None) -> dict:
+    """The daemon's summary of one lockstep run at 100 Hz. Raw CAN frames are left out of the
+    log unless asked for (they are a third of its size and add nothing to the figures)."""
+    ctl = build(controller, constants)
+    log.parent.mkdir(parents=True, exist_ok=True)
+    session = Session(ctl, sim=world, duration=duration, ramp=ramp, log=str(log),
+                      can_log=can_log, pushes=list(pushes), until=until,
+                      metadata=metadata or {}, world_options=world_options or {})
+    summary = run_session(session)
+    if summary["exit"] != 0:
+        raise RuntimeError(f"{controller} on {world}: the daemon stopped: {summary['reason']}")
+    return summary
+
+
+def shape_series(log: Path) -> dict[str, np.ndarray]:
+    """The /shape channel of a log as arrays over time: t, sigma_0, sigma_d, force (F_sigma),
+    projected (J^T tau_ext)."""
+    rows = [(t, m) for topic, t, m in read_messages(log) if topic == "/shape"]
+    if not rows:
+        raise ValueError(f"{log}: no /shape messages")
+    out = {"t": np.array([t for t, _ in rows]), "names": rows[0][1]["names"]}
+    for key in ("sigma_0", "sigma_d", "force", "projected"):
+        out[key] = np.array([m[key] for _, m in rows])
+    return out

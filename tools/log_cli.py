@@ -1,0 +1,304 @@
+"""`sea log`: read run logs (MCAP). Every command reads the file linearly, so it works on a file
+that is still being written or was killed.
+
+    sea log info run.mcap [--json]
+    sea log plot run.mcap --field /shape.sigma_d --field /loop.execution -o run.png
+    sea log plot run.mcap --preset shape -o shape.png       # Fig. 2 / Fig. 5: sigma_d, F_sigma
+    sea log export run.mcap --csv /joints -o joints.csv
+    sea log candump run.mcap | python -m cantools decode sea_modules/sea_modules.dbc
+    sea log busload run.mcap --bitrate 1000000
+    sea log recover killed.mcap -o fixed.mcap
+    sea log render run.mcap -o run.gif                       # the planar world, GIF or PNG strip
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from sea_modules.busload import frame_bits
+
+from .mcaplog import is_finished, read_messages, read_metadata, recover
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("log", help="inspect, plot, export and repair MCAP run logs",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    cmds = p.add_subparsers(dest="log_command", required=True, metavar="ACTION")
+    info = cmds.add_parser("info", help="channels, counts, rates, loop statistics, events")
+    info.add_argument("file")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(func=cmd_info)
+    plot = cmds.add_parser("plot", help="fields against time, as a PNG")
+    plot.add_argument("file")
+    plot.add_argument("--field", action="append", default=[],
+                      help="TOPIC.FIELD, e.g. /shape.sigma_d (arrays plot one line per entry)")
+    plot.add_argument("--preset", choices=["shape"], help="shape: sigma_d and F_sigma (Fig. 2/5)")
+    plot.add_argument("-o", "--output", required=True)
+    plot.set_defaults(func=cmd_plot)
+    export = cmds.add_parser("export", help="one topic as CSV")
+    export.add_argument("file")
+    export.add_argument("--csv", required=True, metavar="TOPIC")
+    export.add_argument("-o", "--output", help="default: standard output")
+    export.set_defaults(func=cmd_export)
+    dump = cmds.add_parser("candump", help="the raw frames, candump -L format")
+    dump.add_argument("file")
+    dump.add_argument("--interface", default="vcan0", help="interface name written on each line")
+    dump.set_defaults(func=cmd_candump)
+    load = cmds.add_parser("busload", help="bus utilisation per second, worst-case stuffing")
+    load.add_argument("file")
+    load.add_argument("--bitrate", type=float, default=1_000_000)
+    load.add_argument("--json", action="store_true")
+    load.set_defaults(func=cmd_busload)
+    rec = cmds.add_parser("recover", help="rebuild a finished file from a killed one")
+    rec.add_argument("file")
+    rec.add_argument("-o", "--output", required=True)
+    rec.set_defaults(func=cmd_recover)
+    ren = cmds.add_parser("render", help="the planar world over time: .gif, or a .png strip")
+    ren.add_argument("file")
+    ren.add_argument("-o", "--output", required=True)
+    ren.add_argument("--world", help="the world spec, if the log does not name it (pegs:SEED...)")
+    ren.set_defaults(func=cmd_render)
+
+
+def _check(path: str) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{path}: no such file")
+    if p.read_bytes()[:8] != b"\x89MCAP0\r\n":
+        raise ValueError(f"{path}: not an MCAP file")
+    return p
+
+
+# ---------------------------------------------------------------------- info
+def summarise(path: str) -> dict:
+    counts: Counter = Counter()
+    first: dict[str, float] = {}
+    last: dict[str, float] = {}
+    events, execution, lateness, missing, overruns = [], [], [], 0, 0
+    for topic, t, msg in read_messages(_check(path)):
+        counts[topic] += 1
+        first.setdefault(topic, t)
+        last[topic] = t
+        if topic == "/events":
+            events.append({"t": round(t, 4), **msg})
+        elif topic == "/loop":
+            execution.append(msg["execution"])
+            lateness.append(msg["lateness"])
+            missing += msg["missing"]
+            overruns = max(overruns, msg["overruns"])
+
+    def pct(xs, q):
+        return round(float(np.percentile(xs, q)) * 1e6, 1) if xs else None
+
+    start = min(first.values(), default=0.0)
+    end = max(last.values(), default=0.0)
+    duration = end - start
+    return {
+        "file": str(path), "finished": is_finished(path), "duration_s": round(duration, 4),
+        "channels": {topic: {"messages": counts[topic],
+                             "rate_hz": round(counts[topic] / duration, 2) if duration > 0 else None}
+                     for topic in sorted(counts)},
+        "loop": {"cycles": counts["/loop"], "execution_us_p50": pct(execution, 50),
+                 "execution_us_p99": pct(execution, 99), "lateness_us_p50": pct(lateness, 50),
+                 "lateness_us_p99": pct(lateness, 99), "overruns": overruns,
+                 "missing_feedback": missing},
+        "events": events, "metadata": read_metadata(path),
+    }
+
+
+def cmd_info(args) -> int:
+    s = summarise(args.file)
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    state = "finished" if s["finished"] else "UNFINISHED (read up to its last complete chunk)"
+    print(f"{s['file']}: {state}, {s['duration_s']:.2f} s")
+    run = s["metadata"].get("run", {})
+    if run:
+        print(f"  run: {run.get('controller')} on {run.get('robot')} via {run.get('bus')}, "
+              f"{run.get('mode')} at {run.get('rate')} Hz, version {run.get('version')}")
+    for topic, c in s["channels"].items():
+        print(f"  {topic:10s} {c['messages']:8d} messages  {c['rate_hz'] or 0:8.1f} Hz")
+    lp = s["loop"]
+    if lp["cycles"]:
+        print(f"  loop: {lp['cycles']} cycles, execution p50/p99 {lp['execution_us_p50']}/"
+              f"{lp['execution_us_p99']} us, lateness p50/p99 {lp['lateness_us_p50']}/"
+              f"{lp['lateness_us_p99']} us, overruns {lp['overruns']}, missing feedback "
+              f"{lp['missing_feedback']}")
+    for e in s["events"]:
+        print(f"  {e['t']:9.3f} s  {e['level']:7s} {e['kind']}: {e['text']}")
+    return 0
+
+
+# ---------------------------------------------------------------------- series
+def series(path: str, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
+    """(times, values) of one field; values (T,) or (T, K) for arrays."""
+    ts, vs = [], []
+    for tp, t, msg in read_messages(_check(path)):
+        if tp == topic:
+            if field not in msg:
+                raise ValueError(f"{topic} has no field {field!r}; fields: {', '.join(msg)}")
+            ts.append(t)
+            vs.append(msg[field])
+    if not ts:
+        raise ValueError(f"{path}: no messages on {topic}")
+    return np.array(ts), np.array(vs, dtype=float)
+
+
+def _matplotlib():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_fields(path: str, fields: list[str], out: str | Path, names: dict | None = None) -> Path:
+    plt = _matplotlib()
+    fig, axes = plt.subplots(len(fields), 1, figsize=(9, 2.6 * len(fields)), sharex=True,
+                             squeeze=False)
+    for ax, spec in zip(axes[:, 0], fields):
+        topic, _, field = spec.rpartition(".")
+        if not topic.startswith("/"):
+            raise ValueError(f"--field {spec!r}: expected TOPIC.FIELD such as /shape.sigma_d")
+        t, v = series(path, topic, field)
+        labels = (names or {}).get(topic)
+        if v.ndim == 1:
+            ax.plot(t, v, lw=1)
+        else:
+            for i in range(v.shape[1]):
+                ax.plot(t, v[:, i], lw=1, label=labels[i] if labels and i < len(labels) else str(i))
+            if v.shape[1] <= 12:
+                ax.legend(fontsize=7, ncol=min(v.shape[1], 6), loc="upper right")
+        ax.set_ylabel(spec, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return Path(out)
+
+
+def plot_preset(path: str | Path, out: str | Path, preset: str = "shape") -> Path:
+    """shape: sigma_d and F_sigma per shape parameter (the paper's Figs. 2 and 5)."""
+    names = None
+    for topic, _, msg in read_messages(_check(str(path))):
+        if topic == "/shape":
+            names = msg["names"]
+            break
+    if names is None:
+        raise ValueError(f"{path}: no /shape messages to plot")
+    return plot_fields(str(path), ["/shape.sigma_d", "/shape.force"], out, {"/shape": names})
+
+
+def cmd_plot(args) -> int:
+    if args.preset:
+        out = plot_preset(args.file, args.output, args.preset)
+    elif args.field:
+        out = plot_fields(args.file, args.field, args.output)
+    else:
+        raise ValueError("give --field TOPIC.FIELD (repeatable) or --preset shape")
+    print(f"sea log: wrote {out}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    rows, header = [], None
+    for topic, t, msg in read_messages(_check(args.file)):
+        if topic != args.csv:
+            continue
+        flat = {"t": t}
+        for k, v in msg.items():
+            if isinstance(v, list) and v and not isinstance(v[0], list):
+                flat.update({f"{k}[{i}]": x for i, x in enumerate(v)})
+            elif not isinstance(v, list):
+                flat[k] = v
+        header = header or list(flat)
+        rows.append(flat)
+    if not rows:
+        raise ValueError(f"{args.file}: no messages on {args.csv}")
+    out = open(args.output, "w", newline="") if args.output else sys.stdout
+    try:
+        w = csv.DictWriter(out, fieldnames=header, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    finally:
+        if args.output:
+            out.close()
+    return 0
+
+
+# ---------------------------------------------------------------------- frames
+def frames(path: str):
+    """(time s, arbitration id, data bytes) of every logged frame."""
+    for topic, _, msg in read_messages(_check(path)):
+        if topic == "/can":
+            for t, fid, data in msg["frames"]:
+                yield float(t), int(fid), bytes.fromhex(data)
+
+
+def cmd_candump(args) -> int:
+    out = sys.stdout
+    for t, fid, data in frames(args.file):
+        out.write(f"({t:.6f}) {args.interface} {fid:03X}#{data.hex().upper()}\n")
+    return 0
+
+
+def busload(path: str, bitrate: float) -> list[dict]:
+    bits: dict[int, int] = defaultdict(int)
+    count: dict[int, int] = defaultdict(int)
+    for t, _, data in frames(path):
+        second = int(t)
+        bits[second] += frame_bits(len(data))
+        count[second] += 1
+    return [{"second": s, "frames": count[s], "bits": bits[s],
+             "load_pct": round(100.0 * bits[s] / bitrate, 2)} for s in sorted(bits)]
+
+
+def cmd_busload(args) -> int:
+    rows = busload(args.file, args.bitrate)
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    print(f"{'second':>6s} {'frames':>7s} {'bits':>8s} {'load %':>7s}   (worst-case stuffing, "
+          f"{args.bitrate / 1e6:g} Mbit/s)")
+    for r in rows:
+        print(f"{r['second']:6d} {r['frames']:7d} {r['bits']:8d} {r['load_pct']:7.2f}")
+    return 0
+
+
+def cmd_recover(args) -> int:
+    _check(args.file)
+    n = recover(args.file, args.output)
+    print(f"sea log: recovered {n} messages into {args.output}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    from sim.planar import PegArray, render
+    from sim.planar.worlds import parse_world
+    meta = read_metadata(args.file).get("world")
+    if args.world:
+        pegs = parse_world(args.world)
+    elif meta:  # the pegs the world kept (those under the starting body were removed)
+        pegs = PegArray(np.array(json.loads(meta["pegs"])).reshape(-1, 2), float(meta["radius"]),
+                        "logged")
+    else:
+        raise ValueError("the log names no planar world: give --world (e.g. pegs:3)")
+    shots = [render.Frame(t, np.array(m["modules"]), np.array(m["com"]))
+             for topic, t, m in read_messages(_check(args.file)) if topic == "/world"]
+    if not shots:
+        raise ValueError(f"{args.file}: no /world messages (only the embedded planar simulator "
+                         "writes them)")
+    if args.output.endswith(".gif"):
+        render.animate(args.output, pegs, shots[::5])
+    else:
+        render.strip(args.output, pegs, shots)
+    print(f"sea log: wrote {args.output}")
+    return 0

@@ -1,0 +1,159 @@
+"""MCAP run logs (DESIGN section 5): JSON-schema channels Foxglove plots without extensions.
+
+Writing stays off the control loop's hot path. The loop hands each message (topic, time,
+dict) to a queue. A writer thread encodes it to JSON and adds it to the file.
+
+The file is written in chunks of 32 KiB (zstd). A completed chunk is flushed to disk, so a
+SIGKILL loses at most the chunk being filled. `recover` rebuilds a finished, indexed file from
+every complete chunk of a killed one. `read_messages` reads a file's records linearly, which
+also works on a file that is still being written or was never finished (shared/notes:
+`get_summary()` fails on those, and mcap's NonSeekingReader sorts, so it reads the whole file
+before it yields anything).
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from mcap.records import Channel, Message, Metadata
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+CHUNK = 32 * 1024
+
+_ARRAY = {"type": "array", "items": {"type": "number"}}
+SCHEMAS = {
+    "/joints": {"title": "sea.Joints", "type": "object", "properties": {
+        "setpoint": _ARRAY, "position": _ARRAY, "deflection": _ARRAY, "torque": _ARRAY,
+        "status": {"type": "array", "items": {"type": "integer"}},
+        "fresh": {"type": "array", "items": {"type": "boolean"}}}},
+    "/shape": {"title": "sea.Shape", "type": "object", "properties": {
+        "names": {"type": "array", "items": {"type": "string"}}, "sigma_0": _ARRAY,
+        "sigma_d": _ARRAY, "force": _ARRAY, "projected": _ARRAY}},
+    "/loop": {"title": "sea.Loop", "type": "object", "properties": {
+        "cycle": {"type": "integer"}, "execution": {"type": "number"},
+        "lateness": {"type": "number"}, "period": {"type": "number"},
+        "overruns": {"type": "integer"}, "missing": {"type": "integer"}}},
+    "/events": {"title": "sea.Event", "type": "object", "properties": {
+        "level": {"type": "string"}, "kind": {"type": "string"}, "text": {"type": "string"}}},
+    "/can": {"title": "sea.CanFrames", "type": "object", "properties": {
+        "frames": {"type": "array", "items": {"type": "array"},
+                   "description": "[time s, arbitration id, data hex] per frame"}}},
+    "/world": {"title": "sea.World", "type": "object", "properties": {
+        "modules": {"type": "array", "items": _ARRAY}, "com": _ARRAY}},
+}
+
+
+class McapLog:
+    """A run log being written. `write` is cheap and thread-safe; `close` finishes the file."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None):
+        self.path = Path(path)
+        self._file = open(self.path, "wb")
+        self._writer = Writer(self._file, chunk_size=CHUNK, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="shape-compliance")
+        self._channels: dict[str, int] = {}
+        for topic, schema in SCHEMAS.items():
+            sid = self._writer.register_schema(schema["title"], "jsonschema",
+                                               json.dumps(schema).encode())
+            self._channels[topic] = self._writer.register_channel(topic, "json", sid)
+        for name, data in (metadata or {}).items():
+            self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.written = 0
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._drain, name="McapLog", daemon=True)
+        self._thread.start()
+
+    def write(self, topic: str, t: float, message) -> None:
+        """Queue one message at time t (s, the run's clock): a dict, or for /can a list of
+        (time s, arbitration id, data bytes), which the writer thread turns into JSON."""
+        if topic not in self._channels:
+            raise ValueError(f"no channel {topic!r}; channels: {', '.join(self._channels)}")
+        self._queue.put((topic, t, message))
+
+    def _drain(self) -> None:
+        w, chan, f = self._writer, self._channels, self._file
+        written_bytes = 0
+        try:
+            while True:
+                item = self._queue.get()
+                if item is None:
+                    return
+                topic, t, message = item
+                ns = int(round(t * 1e9))
+                if isinstance(message, list):  # raw /can frames (t, id, bytes): JSON here
+                    message = {"frames": [[round(ft, 6), fid, data.hex()]
+                                          for ft, fid, data in message]}
+                w.add_message(chan[topic], ns, json.dumps(message).encode(), ns)
+                self.written += 1
+                if f.tell() != written_bytes:  # a chunk went out: put it on the disk
+                    f.flush()
+                    written_bytes = f.tell()
+                # hand the GIL back after every message: a loop thread waiting for it would
+                # otherwise wait for the switch interval while this thread encodes
+                time.sleep(0)
+        except BaseException as exc:  # surfaced by close()
+            self.error = exc
+
+    def close(self) -> None:
+        """Write what is queued, the summary and the footer."""
+        self._queue.put(None)
+        self._thread.join()
+        self._writer.finish()
+        self._file.close()
+        if self.error is not None:
+            raise RuntimeError(f"writing {self.path} failed: {self.error!r}") from self.error
+
+
+def _records(path: str | Path):
+    """Every complete record of the file, in file order (chunks opened), stopping quietly at
+    the first incomplete one of an unfinished file."""
+    with open(path, "rb") as f:
+        it = iter(StreamReader(f, skip_magic=False).records)
+        while True:
+            try:
+                yield next(it)
+            except StopIteration:
+                return
+            except Exception:  # EndOfFile or a torn record: the file ends here
+                return
+
+
+def read_messages(path: str | Path) -> Iterator[tuple[str, float, dict]]:
+    """(topic, time s, message) of every readable message, in file order; works on a file that
+    is still being written or was killed (up to its last complete chunk)."""
+    topics: dict[int, str] = {}
+    for record in _records(path):
+        if isinstance(record, Channel):
+            topics[record.id] = record.topic
+        elif isinstance(record, Message) and record.channel_id in topics:
+            yield topics[record.channel_id], record.log_time / 1e9, json.loads(record.data)
+
+
+def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    return {r.name: dict(r.metadata) for r in _records(path) if isinstance(r, Metadata)}
+
+
+def is_finished(path: str | Path) -> bool:
+    """A finished file ends with the MCAP magic after its footer."""
+    data = Path(path).read_bytes()
+    return len(data) > 16 and data.endswith(b"\x89MCAP0\r\n")
+
+
+def recover(src: str | Path, dst: str | Path) -> int:
+    """Rewrite every readable message (and the metadata) of `src` into a finished `dst`;
+    returns the number of messages."""
+    log = McapLog(dst, read_metadata(src))
+    count = 0
+    for topic, t, message in read_messages(src):
+        if topic in SCHEMAS:
+            log.write(topic, t, message)
+            count += 1
+    log.close()
+    return count
