@@ -131,7 +131,7 @@ def test_fig10_short_variant_runs_every_controller(tmp_path, capsys):
 
 
 def test_calibration_measures_an_offset_and_checks_it(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(calibrate, "CONTROLLERS", ("nine-windows",))
+    monkeypatch.setattr(calibrate, "CONTROLLERS", ("single-amplitude",))
     monkeypatch.setattr(calibrate, "OFFSETS", tmp_path / "offsets.json")
     with pytest.raises(ValueError, match="sea experiment calibrate"):
         calibrate.load_offsets()
@@ -140,9 +140,10 @@ def test_calibration_measures_an_offset_and_checks_it(tmp_path, capsys, monkeypa
     report = json.loads(capsys.readouterr().out)
     (run,) = report["runs"]
     assert math.isfinite(run["friction_offset"])
-    assert run["friction_offset"] == pytest.approx(np.mean(run["per_parameter_mean"]), abs=1e-6)
+    # single-amplitude's parameters are (kappa, A), A alone compliant: the offset is A's mean
+    assert run["friction_offset"] == pytest.approx(run["per_parameter_mean"][1], abs=1e-6)
     assert abs(run["mean_sigma_deviation_with_offset"]) < 0.05
-    assert calibrate.load_offsets() == {"nine-windows": round(run["friction_offset"], 6)}
+    assert calibrate.load_offsets() == {"single-amplitude": round(run["friction_offset"], 6)}
 
 
 def test_bad_experiment_options_exit_2(tmp_path, capsys):

@@ -30,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time", type=float, help="fig10: the longest trial, s (120)")
     p.add_argument("--controllers", help="fig10: comma-separated names instead of the paper's "
                                          "six (e.g. serpenoid,cpg)")
+    p.add_argument("--floor-friction", type=float,
+                   help="fig2, fig5: the floor's Coulomb coefficient (0.05; the peg board's is 0.25)")
     p.add_argument("--cycles", type=int, help="calibrate: whole cycles measured (8)")
     p.add_argument("--write", action="store_true",
                    help="calibrate: write tools/experiments/friction_offsets.json")
@@ -40,17 +42,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-ONLY = {"trials": "fig10", "seed": "fig10", "time": "fig10", "controllers": "fig10",
-        "cycles": "calibrate",
-        "write": "calibrate"}
+ONLY = {"trials": ("fig10",), "seed": ("fig10",), "time": ("fig10",),
+        "controllers": ("fig10",), "floor_friction": ("fig2", "fig5"), "cycles": ("calibrate",),
+        "write": ("calibrate",)}
 
 
 def run(args: argparse.Namespace) -> int:
     if args.name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {args.name!r}; valid: {', '.join(EXPERIMENTS)}")
-    for option, owner in ONLY.items():
-        if getattr(args, option) not in (None, False) and args.name != owner:
-            raise ValueError(f"--{option} is for {owner}, not {args.name}")
+    for option, owners in ONLY.items():
+        if getattr(args, option) not in (None, False) and args.name not in owners:
+            raise ValueError(f"--{option.replace('_', '-')} is for {' and '.join(owners)}, "
+                             f"not {args.name}")
+    if args.floor_friction is not None and not args.floor_friction >= 0:
+        raise ValueError(f"--floor-friction must be 0 or more, not {args.floor_friction:g}")
     for option in ("trials", "cycles", "jobs"):
         value = getattr(args, option)
         if value is not None and value < 1:

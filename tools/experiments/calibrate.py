@@ -5,7 +5,8 @@ during unconstrained locomotion." For each compliant controller of Fig. 10:
 1. **Measure.** Run it on the ground with no pegs (`--sim free`) with its shape held at the
    nominal one: the DMP controllers with no compliant parameter, "CPG with force" as the plain
    CPG (the same oscillators without the force). Average the amplitude force J^T tau_ext over
-   every parameter and over whole cycles after the first (the ramp-in and one cycle left out).
+   the compliant parameters and over whole cycles after the first (the ramp-in and one cycle
+   left out).
    That mean is what the ground's friction alone pushes on the shape; F_offset is set to it,
    one number per controller, the same for all its parameters (the windows travel over every
    joint, so none is special).
@@ -25,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.registry import build
+
 from .runner import Trial
 from .session import daemon_run, shape_series
 
@@ -37,6 +40,16 @@ CYCLES = 8  # whole cycles measured, after the first
 def held(controller: str) -> tuple[str, dict]:
     """The same wave with its shape held at the nominal one (no compliance)."""
     return ("cpg", {}) if controller == "cpg-force" else (controller, {"compliant": []})
+
+
+def compliant_mask(controller: str) -> np.ndarray:
+    """Which of the controller's parameters the offset acts on: its compliant ones (every
+    amplitude of the CPG with force)."""
+    ctl = build(controller)
+    dynamics = getattr(ctl, "dynamics", None)
+    if dynamics is None:
+        return np.ones(len(ctl.names), dtype=bool)
+    return np.asarray(dynamics.compliant, dtype=bool)
 
 
 def trials(opts) -> list[Trial]:
@@ -60,20 +73,21 @@ def run(trial: Trial) -> dict:
     s = shape_series(log)
     keep = (s["t"] >= t0) & (s["t"] < t1)
     per_param = s["projected"][keep].mean(axis=0)
-    offset = float(per_param.mean())
+    mask = compliant_mask(c)
+    offset = float(per_param[mask].mean())
     check_log = out / f"{c}-compliant.mcap"
     daemon_run(c, {"friction_offset": offset}, "free", t1 - RAMP, check_log, ramp=RAMP)
     s2 = shape_series(check_log)
     keep2 = (s2["t"] >= t0) & (s2["t"] < t1)
-    dev = s2["sigma_d"][keep2] - s2["sigma_0"][keep2]
-    scale = np.abs(s2["sigma_0"][keep2]).mean()
+    dev = (s2["sigma_d"][keep2] - s2["sigma_0"][keep2])[:, mask]
+    scale = np.abs(s2["sigma_0"][keep2][:, mask]).mean()
     s3_dev = None
     if offset != 0.0:  # the same run without the offset: what the offset is for
         plain_log = out / f"{c}-no-offset.mcap"
         daemon_run(c, {}, "free", t1 - RAMP, plain_log, ramp=RAMP)
         s3 = shape_series(plain_log)
         keep3 = (s3["t"] >= t0) & (s3["t"] < t1)
-        s3_dev = float((s3["sigma_d"][keep3] - s3["sigma_0"][keep3]).mean() / scale)
+        s3_dev = float((s3["sigma_d"][keep3] - s3["sigma_0"][keep3])[:, mask].mean() / scale)
     return {"controller": c, "friction_offset": offset,
             "per_parameter_mean": per_param.round(6).tolist(),
             "window_s": [round(t0, 3), round(t1, 3)],

@@ -134,12 +134,14 @@ class PressingExperiment:
     judge: object  # Callable[[dict], list[dict]]
 
     def trials(self, opts) -> list[Trial]:
-        return [Trial(self.name, self.name, {}, str(opts.out))]
+        mu = getattr(opts, "floor_friction", None)
+        return [Trial(self.name, self.name,
+                      {"floor_friction": FLOOR_FRICTION if mu is None else mu}, str(opts.out))]
 
     def run(self, trial: Trial) -> dict:
         out = Path(trial.out)
         r = run_pressing(self.name, self.controller, self.constants, list(self.presses),
-                         self.end, out)
+                         self.end, out, floor_friction=trial.params["floor_friction"])
         s = r["series"]
         checks = self.judge(s)
         write_series(out / self.name, s, checks, {"pushes": r["pushes"], "summary": r["summary"]})
