@@ -41,6 +41,8 @@ from sea_modules.bus import open_bus
 from sea_modules.driver import DriverError
 from sea_modules.protocol.registers import register as find_register
 
+from sim.mujoco_worlds import is_3d as _is_3d
+
 from .mcaplog import McapLog
 
 DEFAULT_CONTROLLER = {"snake18": "three-windows", "hexapod12": "hexapod-anti-compliant"}
@@ -53,7 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--bus", help="modules on this bus: socketcan:can0, remote:ws://127.0.0.1:P")
     where.add_argument("--sim", metavar="WORLD",
                        help="embedded simulator: ideal | free | pegs:SEED | lattice:SPACING | "
-                            "hex:SPACING (planar worlds are snake18's)")
+                            "hex:SPACING (planar, pymunk) | flat | rock | rocks:SEED (3-D, "
+                            "MuJoCo); the worlds hold the snake18")
     p.add_argument("--robot", choices=sorted(DEFAULT_CONTROLLER), default="snake18")
     p.add_argument("--controller", default=None,
                    help=f"a name ({', '.join(available())}) or a TOML file")
@@ -227,12 +230,17 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
     bus_spec = s.bus
     if s.sim:
         from sim.inprocess import pair
-        from sim.robots import ROBOTS, planar_backend
+        from sim.robots import ROBOTS, world_backend
         from sim.server import SimulatedModules
         spec = ROBOTS[s.robot]
         if s.sim != "ideal":
-            backend = planar_backend(spec, s.sim, record_every=0, **s.world_options)
+            options = dict(s.world_options)
+            if not _is_3d(s.sim):
+                options.setdefault("record_every", 0)
+            backend = world_backend(spec, s.sim, **options)
             for push in s.pushes:
+                if not hasattr(backend.world, "add_push"):
+                    raise ValueError("pushes need a planar world")
                 backend.world.add_push(push)
         elif s.pushes:
             raise ValueError("pushes need a planar world, not the ideal joints")
@@ -254,7 +262,7 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
     try:
         if s.log:
             meta = _metadata(s, controller)
-            if backend is not None:
+            if backend is not None and hasattr(backend.world, "pegs"):
                 pegs = backend.world.pegs
                 meta["world"] = {"spec": s.sim, "radius": pegs.radius,
                                  "pegs": json.dumps(pegs.centres.round(5).tolist())}
@@ -325,7 +333,7 @@ class Ending:
 
 
 def _sink(log: McapLog | None, backend, rate: float, end: Ending):
-    """Where the loop's messages go: the log, plus the planar world's pose at 10 Hz; and the
+    """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz; and the
     run's end watch. The loop sends /loop only for control cycles, not for the ramp-out."""
     every = max(1, int(round(rate / 10)))
 
@@ -336,7 +344,8 @@ def _sink(log: McapLog | None, backend, rate: float, end: Ending):
             return
         log.write(topic, t, message)
         if backend is not None and topic == "/loop" and message["cycle"] % every == 0:
-            world = backend.world
+            # the planar world knows its pose; the 3-D backend is its own world's view
+            world = backend.world if hasattr(backend.world, "module_positions") else backend
             log.write("/world", t, {"modules": world.module_positions().round(5).tolist(),
                                     "com": world.centre_of_mass().round(5).tolist()})
     return sink

@@ -1,0 +1,135 @@
+"""`MujocoBackend`: the simulated modules' physics in 3-D (MuJoCo).
+
+The motor side is the same `SeaMotors` as every backend's; the output side is a MuJoCo hinge.
+Each physics substep: the motors servo against the joint angles, the spring torque
+k (theta_m - theta) goes to the joint's `motor` actuator, MuJoCo steps (joint damping is the
+elastic element's loss), and a motor that the output outran is back-driven. So the torque a
+module reports is the actuator force MuJoCo applied, to the protocol's resolution.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..backend import PhysicsBackend, Sensors
+from ..motor import SeaMotors
+from ..robots import SNAKE18, RobotSpec
+from .mjcf import SLAB_Z0, World3D, hexapod_mjcf, snake_mjcf
+
+
+class MujocoBackend(PhysicsBackend):
+    def __init__(self, world: World3D | None = None, spec: RobotSpec = SNAKE18, *,
+                 servo_rate: float = 200.0, xml: str | None = None, initial_joints=None):
+        self.spec = spec
+        self.n = spec.n_modules
+        self.world = world or World3D("flat")
+        builder = {"snake18": snake_mjcf, "hexapod12": hexapod_mjcf}.get(spec.name)
+        if builder is None and xml is None:
+            raise ValueError(f"no 3-D model of {spec.name}")
+        if self.world.platform is not None and spec.name != "hexapod12":
+            raise ValueError("the rising platform is the hexapod's world")
+        self.xml = xml or builder(spec, self.world)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        if self.model.nu != self.n:
+            raise ValueError(f"the model has {self.model.nu} actuators, the robot {self.n} modules")
+        self.physics_dt = float(self.model.opt.timestep)
+        self.motors = SeaMotors(self.n, spring_k=spec.spring_k, servo_rate=servo_rate)
+        self.k = self.motors.k
+        jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"j{i}")
+                for i in range(self.n)]
+        self._qadr = np.array([self.model.jnt_qposadr[j] for j in jids])
+        self._vadr = np.array([self.model.jnt_dofadr[j] for j in jids])
+        # each module's moving body, and the first geom on it (its centre: the module's)
+        self._bodies = np.array([self.model.jnt_bodyid[j] for j in jids])
+        self._geoms = np.array([int(np.flatnonzero(self.model.geom_bodyid == b)[0])
+                                for b in self._bodies])
+        root = [j for j in range(self.model.njnt)
+                if self.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+        self._root = int(self.model.jnt_bodyid[root[0]]) if root else 0
+        self._platform = self.world.platform
+        self._slab_z0 = SLAB_Z0
+        if initial_joints is not None:  # placed in a pose, motors and springs at rest there
+            q = np.asarray(initial_joints, dtype=float)
+            if q.shape != (self.n,):
+                raise ValueError(f"need {self.n} joint angles, got shape {q.shape}")
+            self.data.qpos[self._qadr] = q
+            self.motors.theta_m = q.copy()
+            self.motors.target = q.copy()
+        mujoco.mj_forward(self.model, self.data)
+        self.time = 0.0
+        self.path = [self.centre_of_mass()]
+        self.times = [0.0]
+
+    def command(self, mode, target, velocity_ff, speed_limit, torque_limit) -> None:
+        self.motors.command(mode, target, velocity_ff, speed_limit, torque_limit)
+
+    def joint_angles(self) -> np.ndarray:
+        return self.data.qpos[self._qadr].copy()
+
+    def joint_rates(self) -> np.ndarray:
+        return self.data.qvel[self._vadr].copy()
+
+    def step(self, dt: float) -> None:
+        steps = max(1, int(round(dt / self.physics_dt)))
+        model, data, motors, k, qadr = self.model, self.data, self.motors, self.k, self._qadr
+        theta = data.qpos[qadr]
+        motors.begin()
+        platform, h = self._platform, self.physics_dt
+        for i in range(steps):
+            if platform is not None:  # the slab's top, flush with the floor until it rises
+                data.mocap_pos[0, 2] = self._slab_z0 + platform.z(self.time + (i + 1) * h)
+            data.ctrl[:] = k * (motors.drive(theta, h) - theta)
+            mujoco.mj_step(model, data)
+            theta = data.qpos[qadr]
+            motors.backdrive(theta)
+        motors.end(theta, dt)
+        self.time += steps * self.physics_dt
+        self.path.append(self.centre_of_mass())
+        self.times.append(self.time)
+
+    def sense(self) -> Sensors:
+        return self.motors.sensors(self.joint_angles(), self.joint_rates())
+
+    # ------------------------------------------------------------------ ground truth
+    def spring_torque(self) -> np.ndarray:
+        return self.motors.torque(self.joint_angles())
+
+    def actuator_force(self) -> np.ndarray:
+        """What MuJoCo applied through each module's actuator in the last substep."""
+        return self.data.actuator_force.copy()
+
+    def module_positions(self) -> np.ndarray:
+        """(N, 3) module centres (the centre of each module's first geom)."""
+        return self.data.geom_xpos[self._geoms].copy()
+
+    def centre_of_mass(self) -> np.ndarray:
+        """The whole robot's centre of mass."""
+        return self.data.subtree_com[self._root].copy()
+
+    def trunk_roll(self) -> float:
+        """The free body's roll about its x axis, rad (the hexapod's body tilt to the side)."""
+        w, x, y, z = self.data.xquat[self._root]
+        return float(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
+
+    def links_in_contact(self) -> int:
+        """Modules touching anything but the floor now (rocks)."""
+        floor = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        touching = set()
+        for c in self.data.contact[: self.data.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if floor in (g1, g2):
+                continue
+            for g in (g1, g2):
+                b = int(self.model.geom_bodyid[g])
+                if b in self._bodies:
+                    touching.add(b)
+        return len(touching)
+
+    def distance(self) -> float:
+        p = np.asarray(self.path)
+        return float(np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1).sum())
+
+    def displacement(self) -> np.ndarray:
+        return np.asarray(self.path[-1]) - np.asarray(self.path[0])

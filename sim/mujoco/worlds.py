@@ -1,0 +1,56 @@
+"""3-D world specs for the command line: `flat`, `rock` (one rock, the snake's front half over
+its edge: Fig. 6), `rocks:SEED[:N]` (a seeded pile of N box rocks ahead of the snake, rubble
+for Fig. 7), `platform[:HEIGHT[:AT]]` (the hexapod's floor with a slab under its left feet
+that rises HEIGHT m, 0.03 by default, at AT s, 3 by default: Fig. 9)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..robots import SNAKE18, RobotSpec
+from .mjcf import Platform, Rock, World3D
+
+HELP = "flat | rock | rocks:SEED[:COUNT] | platform[:HEIGHT[:AT]]"
+
+
+def single_rock(spec: RobotSpec = SNAKE18) -> World3D:
+    """A flat-topped rock 0.12 m high under the back half of the body; the front half sticks
+    out over its edge (cantilevered), with the floor 0.12 m below it."""
+    length = spec.n_modules * spec.module_length
+    h = 0.12
+    rock = Rock((-0.75 * length, 0.0, h / 2), (0.25 * length + 0.05, 0.3, h / 2))
+    return World3D("rock", (rock,), start=(0.0, 0.0, h))
+
+
+def rock_pile(seed: int, count: int = 40, spec: RobotSpec = SNAKE18) -> World3D:
+    """`count` boxes 2 to 8 cm high, 4 to 15 cm across, random yaw, scattered over 2 m x 1 m
+    ahead of the snake's head (seeded): rubble the body must push and climb over."""
+    if count < 1:
+        raise ValueError(f"a rock pile needs at least one rock, not {count}")
+    rng = np.random.default_rng(seed)
+    rocks = []
+    for _ in range(count):
+        half = (rng.uniform(0.02, 0.075), rng.uniform(0.02, 0.075), rng.uniform(0.01, 0.04))
+        centre = (rng.uniform(0.1, 2.1), rng.uniform(-0.5, 0.5), half[2])
+        rocks.append(Rock(centre, half, float(rng.uniform(0, np.pi))))
+    return World3D(f"rocks-{seed}", tuple(rocks))
+
+
+def parse_world_3d(spec: str) -> World3D:
+    kind, _, rest = spec.partition(":")
+    args = rest.split(":") if rest else []
+    try:
+        if kind == "flat" and not args:
+            return World3D("flat")
+        if kind == "rock" and not args:
+            return single_rock()
+        if kind == "rocks" and 1 <= len(args) <= 2:
+            return rock_pile(int(args[0]), *(int(a) for a in args[1:]))
+        if kind == "platform" and len(args) <= 2:
+            values = [float(a) for a in args]
+            if any(v < 0 for v in values):
+                raise ValueError("height and time must be non-negative")
+            return World3D("platform", platform=Platform(*values), friction=1.0)
+    except ValueError as exc:
+        raise ValueError(f"world {spec!r}: {exc}") from None
+    raise ValueError(f"world {spec!r}: expected {HELP}")

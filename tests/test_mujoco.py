@@ -1,0 +1,117 @@
+"""The 3-D backend (MuJoCo): its model, its SEA, its worlds, and the daemon on it."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from controller.registry import build
+from sea_modules import ModuleGroup
+from sim.inprocess import pair
+from sim.mujoco import MujocoBackend, parse_world_3d, snake_mjcf
+from sim.mujoco.mjcf import axes
+from sim.robots import SNAKE18
+from sim.server import SimulatedModules
+from tools.cli import main
+
+
+def test_the_snake_model_follows_the_spec():
+    model = mujoco.MjModel.from_xml_string(snake_mjcf())
+    n, L, r = SNAKE18.n_modules, SNAKE18.module_length, SNAKE18.module_diameter / 2
+    assert model.nu == n and model.njnt == n + 1  # the free joint, then one hinge per module
+    assert model.nsensor == 2 * n
+    for i in range(n):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{i}")
+        axis = model.jnt_axis[jid]
+        assert np.allclose(axis, [0, 0, 1] if i % 2 == 0 else [0, 1, 0])  # alternating
+        assert np.allclose(model.jnt_range[jid], [-math.pi / 2, math.pi / 2])  # radians
+        assert model.actuator_trnid[i, 0] == jid and model.actuator_gear[i, 0] == 1.0
+        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"m{i}")
+        assert model.body_mass[bid] == pytest.approx(SNAKE18.module_mass)
+        if i:
+            assert np.allclose(model.body_pos[bid], [-L, 0, 0])  # modules a length apart
+        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{i}")
+        assert model.geom_size[gid, 0] == pytest.approx(r)
+        # a capsule's half-length plus its radius: the module spans exactly L
+        assert 2 * (model.geom_size[gid, 1] + r) == pytest.approx(L)
+    assert np.array_equal(axes(4), [[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, 1, 0]])
+
+
+def test_the_modules_report_the_torque_mujoco_applies():
+    """Over the bus, settled in a static shape over the rock's edge, each module's reported
+    torque is the actuator force MuJoCo applied, to the protocol's 1e-3 N m (plus what one
+    1 ms substep of motion still changes)."""
+    be = MujocoBackend(parse_world_3d("rock"))
+    ctl = build("serpenoid", {"omega": 0.0})
+    host, sim = pair(lambda end: SimulatedModules(end, "snake18", backend=be, mode="lockstep"))
+    with ModuleGroup(host, range(1, 19), feedback_timeout=1.0) as group:
+        group.discover(strict=True)
+        group.enable()
+        theta = ctl.reset()
+        for _ in range(400):
+            fb = group.cycle(theta)
+            theta = ctl.step(-fb.torque, 0.01)
+        fb = group.cycle(theta)
+    host.shutdown()
+    sim.bus.shutdown()
+    applied = be.actuator_force()
+    assert np.abs(applied).max() > 0.2  # the cantilevered front half loads the joints
+    # the report samples the encoders at the SYNC, the force is from the last substep of the
+    # period that follows: they may differ by k times what motor and output turned in it
+    turned = (np.abs(be.joint_rates()) + np.abs(be.motors.omega_m)) * 0.01
+    assert np.all(np.abs(fb.torque - applied) <= 1.5e-3 + SNAKE18.spring_k * turned)
+    assert np.abs(fb.torque - applied).max() < 0.01
+
+
+def test_rock_piles_are_seeded():
+    a, b, c = parse_world_3d("rocks:4"), parse_world_3d("rocks:4"), parse_world_3d("rocks:5")
+    assert a == b and a != c and len(a.rocks) == 40
+    assert len(parse_world_3d("rocks:4:12").rocks) == 12
+    for bad in ("rocks", "rocks:x", "rock:2", "rocks:1:0", "moon"):
+        with pytest.raises(ValueError, match="world"):
+            parse_world_3d(bad)
+
+
+def test_the_daemon_drives_the_3d_snake_deterministically(tmp_path, capsys):
+    runs = []
+    for i in range(2):
+        log = tmp_path / f"r{i}.mcap"
+        assert main(["control", "--sim", "rocks:2", "--duration", "2", "--ramp", "0.5",
+                     "--log", str(log), "--no-can-log", "--json"]) == 0
+        runs.append(json.loads(capsys.readouterr().out.strip().splitlines()[-1]))
+    assert runs[0]["displacement_m"] == runs[1]["displacement_m"]
+    assert runs[0]["loop"]["missing_feedback"] == 0
+    assert runs[0]["cycles"] == pytest.approx(2.5 / (2 * math.pi), abs=1e-3)
+    assert main(["control", "--sim", "rocks:2", "--robot", "hexapod12"]) == 2
+    assert "snake18" in capsys.readouterr().err
+
+
+def test_the_hexapod_model_and_its_rising_platform():
+    from sim.mujoco.mjcf import hexapod_mjcf
+    from sim.robots import HEXAPOD12
+    model = mujoco.MjModel.from_xml_string(hexapod_mjcf())
+    assert model.nu == 12 and model.nsensor == 24
+    for leg in range(6):
+        side = 1.0 if leg < 3 else -1.0  # legs 0-2 on the left
+        for j in (2 * leg, 2 * leg + 1):  # proximal, distal: both pitch, foot-down positive
+            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{j}")
+            assert np.allclose(model.jnt_axis[jid], [-side, 0, 0])
+    # standing in eq. (19)'s shape, A = 0.5 on every leg, the stiff stance is level; the
+    # platform under the left feet then rolls it towards the right
+    stance = np.tile([0.5, -0.5], 6)
+    be = MujocoBackend(parse_world_3d("platform:0.03:1"), HEXAPOD12, initial_joints=stance)
+    from sim.backend import POSITION
+    ones = np.ones(12)
+    be.command(np.full(12, POSITION), stance, 0 * ones, 6 * ones, 7 * ones)
+    for _ in range(100):
+        be.step(0.01)
+    assert abs(be.trunk_roll()) < math.radians(0.2)
+    for _ in range(150):
+        be.step(0.01)
+    assert math.radians(3) < be.trunk_roll() < math.radians(8)
+    with pytest.raises(ValueError, match="hexapod"):
+        MujocoBackend(parse_world_3d("platform"))
