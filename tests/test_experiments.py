@@ -154,3 +154,17 @@ def test_bad_experiment_options_exit_2(tmp_path, capsys):
     assert main(["experiment", "fig10", "--jobs", "0", "--out", str(tmp_path)]) == 2
     assert main(["experiment", "fig10", "--time", "1", "--out", str(tmp_path)]) == 2
     assert "--time" in capsys.readouterr().err
+
+
+def test_a_failing_trial_is_exit_1_not_a_usage_error(tmp_path, capsys, monkeypatch):
+    """Whatever a trial raises inside (here a ValueError from a missing log), the command
+    reports the trial and exits 1; exit 2 stays for bad options."""
+    from tools.experiments import session
+
+    def broken(log):
+        raise ValueError(f"{log}: no /shape messages")
+
+    monkeypatch.setattr(session, "shape_series", broken)
+    monkeypatch.setattr("tools.experiments.pressing.shape_series", broken)
+    assert main(["experiment", "fig2", "--out", str(tmp_path), "--no-progress"]) == 1
+    assert "trial fig2 fig2 failed" in capsys.readouterr().err

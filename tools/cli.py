@@ -40,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return EXIT_FAILED
+    except RuntimeError as exc:  # a run that failed its purpose (a trial, the daemon, a log)
+        print(f"sea {args.command}: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     except BrokenPipeError:  # `sea log candump run.mcap | head`: the reader has had enough
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -26,10 +26,17 @@ class Trial:
     out: str = "."  # folder for this trial's files
 
 
+class TrialError(RuntimeError):
+    """A trial failed while running: not a usage error, whatever it raised inside."""
+
+
 def run_one(trial: Trial) -> dict:
     """Run one trial in this process: the experiment module's `run(trial)`."""
     module = importlib.import_module(f"tools.experiments.{trial.experiment}")
-    return module.run(trial)
+    try:
+        return module.run(trial)
+    except Exception as exc:
+        raise TrialError(f"trial {trial.experiment} {trial.key} failed: {exc!r}") from exc
 
 
 class Progress:
