@@ -26,8 +26,8 @@ from .compliance import ShapeAdmittance, ShapeDMP, ShapeForce
 from .cpg import CPGController, LampreyCPG, fit_serpenoid
 from .interface import Controller
 from .shape_controller import ShapeController
-from .shapes import (HexapodLegs, LinearSerpenoid, Serpenoid, ShapeFunction, TwistedWindows,
-                     WindowedSerpenoid, in_plane)
+from .shapes import (HexapodLegs, HexapodStance, LinearSerpenoid, Serpenoid, ShapeFunction,
+                     TwistedWindows, WindowedSerpenoid, in_plane)
 
 
 @dataclass(frozen=True)
@@ -327,4 +327,19 @@ def _torsional(v):
 def _hexapod(v):
     shape = HexapodLegs(6, v["amplitude"], v["beta"])
     dmp = _dmp(v, shape, list(shape.names), gravity=v["gravity"], anti=v["anti"])
+    return ShapeController(shape, dmp)
+
+
+@_register("hexapod-level", "hexapod12",
+           "eq. (19)'s legs by body height H and roll R (left legs H - R, right H + R), R "
+           "anti-compliant with gravity feed-forward: Fig. 9's leveling",
+           {"height": Key(0.5, "number", "nominal leg amplitude H, rad"),
+            "beta": Key([1.0, -1.0], "numbers", "leg basis (proximal, distal)"),
+            "gravity": Key(0.0, "numbers", "F_g: J^T tau_ext in the nominal stance, for (H, R)"),
+            "anti": Key(True, "bool", "F_sigma = F_g - J^T tau_ext (false: J^T tau_ext - F_g)")},
+           {**DMP, "stiffness": Key(0.1, "numbers", "K of eq. (10), per parameter"),
+            "compliant": Key(None, "names", "the compliant parameters (default R)")})
+def _hexapod_level(v):
+    shape = HexapodStance(height=v["height"], beta=v["beta"])
+    dmp = _dmp(v, shape, ["R"], gravity=v["gravity"], anti=v["anti"])
     return ShapeController(shape, dmp)

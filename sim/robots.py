@@ -67,8 +67,9 @@ def world_backend(spec: RobotSpec, world: str, physics_dt: float = 0.001, **opti
         if (spec.name == "hexapod12") != world.startswith("platform"):
             raise ValueError(f"world {world!r} is not for the {spec.name} (the snake18's: flat, "
                              "rock, rocks:SEED; the hexapod12's: platform)")
-        if physics_dt != 0.001 or options:
-            raise ValueError(f"the 3-D worlds take no options ({', '.join(options)})")
+        unknown = set(options) - {"initial_joints"}
+        if physics_dt != 0.001 or unknown:
+            raise ValueError(f"the 3-D worlds take initial_joints only, not {sorted(unknown)}")
         from .mujoco import MujocoBackend, parse_world_3d  # mujoco only for 3-D worlds
-        return MujocoBackend(parse_world_3d(world), spec)
+        return MujocoBackend(parse_world_3d(world), spec, **options)
     return planar_backend(spec, world, physics_dt, **options)

@@ -168,3 +168,19 @@ def test_a_failing_trial_is_exit_1_not_a_usage_error(tmp_path, capsys, monkeypat
     monkeypatch.setattr("tools.experiments.pressing.shape_series", broken)
     assert main(["experiment", "fig2", "--out", str(tmp_path), "--no-progress"]) == 1
     assert "trial fig2 fig2 failed" in capsys.readouterr().err
+
+
+def test_fig9_short_variant_levels_the_hexapod(tmp_path, capsys):
+    """The hexapod on its rising platform, through the daemon, in a short run: the roll
+    anti-compliance leans against the platform; the per-leg form shares its load unevenly."""
+    main(["experiment", "fig9", "--time", "6", "--jobs", "2", "--out", str(tmp_path),
+          "--json", "--no-progress"])
+    report = json.loads(capsys.readouterr().out)
+    roll = report["settled_roll_deg"]
+    assert 2.0 < roll["stiff"] < 8.0  # the left side up: positive roll
+    assert 0.0 < roll["level"] < 0.8 * roll["stiff"]
+    assert report["per_leg_largest_sigma_change"] > 0.05
+    doc = json.loads((tmp_path / "fig9" / "fig9.json").read_text())
+    level = next(r for r in doc["runs"] if r["run"] == "level")
+    assert level["constants"]["gravity"][0] < 0 and len(level["constants"]["gravity"]) == 2
+    assert (tmp_path / "fig9" / "fig9.png").stat().st_size > 0

@@ -239,3 +239,21 @@ def test_bad_shapes_and_parameters_are_refused_clearly():
         TwistedWindows(17)
     with pytest.raises(ValueError, match="names but"):
         NumericShape(lambda s, t: s, names=("a",), nominal=(1.0, 2.0))
+
+
+def test_hexapod_stance_is_the_legs_by_height_and_roll():
+    from controller.shapes import HexapodLegs, HexapodStance
+    stance, legs = HexapodStance(), HexapodLegs(6, 0.0)
+    h, r = 0.6, 0.1
+    per_leg = np.array([h - r] * 3 + [h + r] * 3)  # legs 0-2 left
+    assert np.allclose(stance.theta([h, r], 0.0), legs.theta(per_leg, 0.0))
+    jac = stance.jacobian([h, r], 0.0)
+    eps = 1e-6
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = eps
+        numeric = (stance.theta(np.array([h, r]) + e, 0.0)
+                   - stance.theta(np.array([h, r]) - e, 0.0)) / (2 * eps)
+        assert np.allclose(jac[:, k], numeric)
+    with pytest.raises(ValueError):
+        HexapodStance(left=(7,))

@@ -5,6 +5,7 @@
     sea experiment calibrate --write          # section VI's friction offset, for fig10
     sea experiment fig10 --jobs 2             # Fig. 10: 6 controllers x 5 peg boards
     sea experiment fig10 --trials 1 --time 10 # a short variant
+    sea experiment fig9 --jobs 2              # Fig. 9: the hexapod on a rising platform
 
 Every run is the daemon driving the embedded simulated snake over CAN in lockstep. Each
 writes its MCAP logs, a results file (JSON and CSV) and a PNG figure under --out.
@@ -27,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("name", help=f"one of {', '.join(EXPERIMENTS)}")
     p.add_argument("--trials", type=int, help="fig10: peg boards per controller (5)")
     p.add_argument("--seed", type=int, help="fig10: the first board's seed (1000)")
-    p.add_argument("--time", type=float, help="fig10: the longest trial, s (120)")
+    p.add_argument("--time", type=float, help="fig10: the longest trial, s (120); fig9: the run "
+                                              "(12)")
     p.add_argument("--controllers", help="fig10: comma-separated names instead of the paper's "
                                          "six (e.g. serpenoid,cpg)")
     p.add_argument("--floor-friction", type=float,
@@ -42,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-ONLY = {"trials": ("fig10",), "seed": ("fig10",), "time": ("fig10",),
+ONLY = {"trials": ("fig10",), "seed": ("fig10",), "time": ("fig10", "fig9"),
         "controllers": ("fig10",), "floor_friction": ("fig2", "fig5"), "cycles": ("calibrate",),
         "write": ("calibrate",)}
 

@@ -1,13 +1,13 @@
 """Shape functions (sections III to V): joint angles from a few shape parameters."""
 
 from .base import Embedded, ShapeFunction, arc_length, in_plane
-from .hexapod import HexapodLegs, sigmoid_leg_basis
+from .hexapod import HexapodLegs, HexapodStance, sigmoid_leg_basis
 from .numeric import NumericShape
 from .serpenoid import LinearSerpenoid, Serpenoid
 from .twisted import TwistedWindows
 from .windowed import WindowedSerpenoid
 from .windows import WindowTrain
 
-__all__ = ["Embedded", "HexapodLegs", "LinearSerpenoid", "NumericShape", "Serpenoid",
+__all__ = ["Embedded", "HexapodLegs", "HexapodStance", "LinearSerpenoid", "NumericShape", "Serpenoid",
            "ShapeFunction", "TwistedWindows", "WindowTrain", "WindowedSerpenoid", "arc_length",
            "in_plane", "sigmoid_leg_basis"]

@@ -55,3 +55,32 @@ class HexapodLegs(ShapeFunction):
 
     def jacobian_rate(self, sigma, sigma_rate, t, eps=1e-6):
         return np.zeros_like(self.basis)
+
+
+class HexapodStance(ShapeFunction):
+    """Eq. (19)'s legs driven by two whole-body parameters, a height H and a roll R:
+    leg i's amplitude is A_i = H - R on the left legs and H + R on the right ones, so
+    theta = sum_i A_i beta~_i as in `HexapodLegs`, linear in sigma = (H, R).
+
+    With R alone compliant, J_R^T tau_ext is the right legs' load minus the left legs':
+    redistribution among the legs of one side (which anti-compliance per leg amplifies, see
+    docs/experiments.md) does not reach it.
+    """
+
+    def __init__(self, left: tuple[int, ...] = (0, 1, 2), n_legs: int = 6,
+                 height: float = 0.5, roll: float = 0.0,
+                 beta: tuple[float, float] | np.ndarray = (1.0, -1.0)):
+        legs = HexapodLegs(n_legs, 0.0, beta)
+        side = np.ones(n_legs)
+        if not left or any(not 0 <= i < n_legs for i in left):
+            raise ValueError(f"left legs must be some of 0..{n_legs - 1}, not {left}")
+        side[list(left)] = -1.0
+        self.n_joints = legs.n_joints
+        self.names = ("H", "R")
+        self.basis = legs.basis @ np.stack([np.ones(n_legs), side], axis=1)  # (2 n_legs, 2)
+        self.sigma0 = np.array([height, roll], dtype=float)
+
+    theta = HexapodLegs.theta
+    jacobian = HexapodLegs.jacobian
+    evaluate = HexapodLegs.evaluate
+    jacobian_rate = HexapodLegs.jacobian_rate

@@ -5,7 +5,8 @@ worker process) and `report(trials, results, opts) -> dict` (tables, figures, ch
 - fig2: whole-body amplitude compliance under a press (section IV-A);
 - fig5: three activation windows pressed in turn (section IV-B);
 - fig10: the six controllers on randomized peg arrays (section VI);
-- calibrate: the friction offset F_offset that fig10 uses (section VI's procedure).
+- calibrate: the friction offset F_offset that fig10 uses (section VI's procedure);
+- fig9: the hexapod levelling itself on a rising platform (section V, MuJoCo).
 """
 
-EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate")
+EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate", "fig9")
