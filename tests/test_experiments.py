@@ -184,3 +184,20 @@ def test_fig9_short_variant_levels_the_hexapod(tmp_path, capsys):
     level = next(r for r in doc["runs"] if r["run"] == "level")
     assert level["constants"]["gravity"][0] < 0 and len(level["constants"]["gravity"]) == 2
     assert (tmp_path / "fig9" / "fig9.png").stat().st_size > 0
+
+
+def test_fig6_and_fig7_short_variants_run_on_the_3d_snake(tmp_path, capsys):
+    assert main(["experiment", "fig6", "--time", "3", "--jobs", "2", "--out", str(tmp_path),
+                 "--json", "--no-progress"]) == 0
+    fig6 = json.loads(capsys.readouterr().out)
+    held = fig6["settled"]["held"]["settled_sigma"]
+    assert all(held[f"phi{k}"] == 0.0 for k in (1, 2, 3))  # held: no twist
+    assert fig6["settled"]["compliant"]["modules_on_the_rock"] >= 1  # lying on the rock
+    assert main(["experiment", "fig7", "--trials", "1", "--time", "4", "--jobs", "2",
+                 "--out", str(tmp_path), "--json", "--no-progress"]) == 0
+    fig7 = json.loads(capsys.readouterr().out)
+    assert list(fig7["table"]) == ["torsional-windows", "torsional-held", "serpenoid"]
+    rows = (tmp_path / "fig7" / "fig7.csv").read_text().splitlines()
+    assert len(rows) == 4 and all(",2000," in r for r in rows[1:])
+    for f in ("fig6/fig6.png", "fig7/fig7.png", "fig7/logs/torsional-windows-seed2000.png"):
+        assert (tmp_path / f).stat().st_size > 0

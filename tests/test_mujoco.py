@@ -69,7 +69,12 @@ def test_the_modules_report_the_torque_mujoco_applies():
 
 def test_rock_piles_are_seeded():
     a, b, c = parse_world_3d("rocks:4"), parse_world_3d("rocks:4"), parse_world_3d("rocks:5")
-    assert a == b and a != c and len(a.rocks) == 40
+    assert a == b and a != c and len(a.rocks) == 80
+    length = SNAKE18.n_modules * SNAKE18.module_length
+    for rock in a.rocks:  # none cuts into the straight snake's lane at the start
+        x, y, _ = rock.centre
+        reach = math.hypot(rock.half[0], rock.half[1])
+        assert not (x - reach < 0 and x + reach > -length and abs(y) < reach + 0.035)
     assert len(parse_world_3d("rocks:4:12").rocks) == 12
     for bad in ("rocks", "rocks:x", "rock:2", "rocks:1:0", "moon"):
         with pytest.raises(ValueError, match="world"):
@@ -115,3 +120,20 @@ def test_the_hexapod_model_and_its_rising_platform():
     assert math.radians(3) < be.trunk_roll() < math.radians(8)
     with pytest.raises(ValueError, match="hexapod"):
         MujocoBackend(parse_world_3d("platform"))
+
+
+def test_pictures_render_or_fall_back_to_a_projection(tmp_path, monkeypatch):
+    from sim.mujoco import render
+    be = MujocoBackend(parse_world_3d("rock"))
+    how = render.picture(be, tmp_path / "a.png", width=160, height=120)
+    # MuJoCo's renderer where OpenGL works (PyOpenGL and EGL), the projection where not
+    assert how == "mujoco offscreen" or how.startswith("matplotlib projection: ")
+    assert (tmp_path / "a.png").stat().st_size > 0
+
+    def no_gl(*args, **kwargs):
+        raise ImportError("Failed to import OpenGL backend (MUJOCO_GL='egl')")
+
+    monkeypatch.setattr(render.mujoco, "Renderer", no_gl)
+    how = render.picture(be, tmp_path / "b.png")
+    assert how == "matplotlib projection: Failed to import OpenGL backend (MUJOCO_GL='egl')"
+    assert (tmp_path / "b.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+# MuJoCo picks its GL back-end when first imported: headless offscreen pictures of the 3-D
+# worlds (sim/mujoco/render.py) need EGL, unless the user chose another
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sea_modules import cli as bus_cli
 from sim import cli as sim_cli
@@ -44,7 +49,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sea {args.command}: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except BrokenPipeError:  # `sea log candump run.mcap | head`: the reader has had enough
-        import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
 

@@ -26,10 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("experiment", help="reproduce the paper's experiments in simulation",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", help=f"one of {', '.join(EXPERIMENTS)}")
-    p.add_argument("--trials", type=int, help="fig10: peg boards per controller (5)")
-    p.add_argument("--seed", type=int, help="fig10: the first board's seed (1000)")
-    p.add_argument("--time", type=float, help="fig10: the longest trial, s (120); fig9: the run "
-                                              "(12)")
+    p.add_argument("--trials", type=int, help="fig10: peg boards per controller (5); fig7: rock "
+                                               "piles (5)")
+    p.add_argument("--seed", type=int, help="fig10: the first board's seed (1000); fig7: the "
+                                            "first pile's (2000)")
+    p.add_argument("--time", type=float, help="fig10: the longest trial, s (120); fig7: 60; "
+                                              "fig6: 10; fig9: 12")
     p.add_argument("--controllers", help="fig10: comma-separated names instead of the paper's "
                                          "six (e.g. serpenoid,cpg)")
     p.add_argument("--floor-friction", type=float,
@@ -44,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-ONLY = {"trials": ("fig10",), "seed": ("fig10",), "time": ("fig10", "fig9"),
+ONLY = {"trials": ("fig10", "fig7"), "seed": ("fig10", "fig7"),
+        "time": ("fig10", "fig9", "fig6", "fig7"),
         "controllers": ("fig10",), "floor_friction": ("fig2", "fig5"), "cycles": ("calibrate",),
         "write": ("calibrate",)}
 
@@ -93,6 +96,21 @@ def _print(report: dict) -> None:
                       f"cycles/m, {r['wins']}/{r['pairs']} boards, p = {r['p_two_sided']:.3f} "
                       f"({'the paper' if r['papers_direction'] else 'not the paper'}'s "
                       "direction)")
+    if name == "fig6":
+        for k, row in report["settled"].items():
+            phis = {n: v for n, v in row["settled_sigma"].items() if n.startswith("phi")}
+            print(f"  {k:10s} modules on the rock {row['modules_on_the_rock']:.1f}, touching "
+                  f"anything {row['modules_touching']:.1f}; settled "
+                  + ", ".join(f"{n} {v:+.3f}" for n, v in phis.items()))
+    if name == "fig7":
+        for c, row in report["table"].items():
+            print(f"  {c:18s} progress {row['progress_mean']:+.3f} +- {row['progress_sd']:.3f} m, "
+                  f"stuck {row['stuck']}/{row['n']}, cycles/m {row['cycles_per_m_mean']:.1f}")
+        for r in report["comparisons"]:
+            print(f"  {r['pair']}: {r['progress_difference_m']:+.3f} m, p = {r['p_two_sided']:.3f}")
+    if name == "fig9":
+        for k, v in report["settled_roll_deg"].items():
+            print(f"  {k:8s} settled roll {v:.2f} degrees")
     if name == "calibrate":
         for r in report["runs"]:
             without = r["mean_sigma_deviation_without_offset"]

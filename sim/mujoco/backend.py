@@ -113,13 +113,13 @@ class MujocoBackend(PhysicsBackend):
         w, x, y, z = self.data.xquat[self._root]
         return float(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
 
-    def links_in_contact(self) -> int:
-        """Modules touching anything but the floor now (rocks)."""
+    def links_in_contact(self, floor_too: bool = False) -> int:
+        """Modules touching the rocks now (and the floor, with floor_too)."""
         floor = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
         touching = set()
         for c in self.data.contact[: self.data.ncon]:
             g1, g2 = int(c.geom1), int(c.geom2)
-            if floor in (g1, g2):
+            if floor in (g1, g2) and not floor_too:
                 continue
             for g in (g1, g2):
                 b = int(self.model.geom_bodyid[g])

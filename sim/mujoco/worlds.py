@@ -22,17 +22,25 @@ def single_rock(spec: RobotSpec = SNAKE18) -> World3D:
     return World3D("rock", (rock,), start=(0.0, 0.0, h))
 
 
-def rock_pile(seed: int, count: int = 40, spec: RobotSpec = SNAKE18) -> World3D:
-    """`count` boxes 2 to 8 cm high, 4 to 15 cm across, random yaw, scattered over 2 m x 1 m
-    ahead of the snake's head (seeded): rubble the body must push and climb over."""
+def rock_pile(seed: int, count: int = 80, spec: RobotSpec = SNAKE18) -> World3D:
+    """`count` boxes 2 to 8 cm high, 4 to 15 cm across, random yaw, scattered (seeded) over
+    3 m x 1.2 m around the snake: from a body length behind its tail to 1.5 m ahead of its
+    head. None overlaps the lane the straight snake lies in at the start, so the body starts
+    among the rocks, not inside one."""
     if count < 1:
         raise ValueError(f"a rock pile needs at least one rock, not {count}")
     rng = np.random.default_rng(seed)
+    length = spec.n_modules * spec.module_length
+    lane = spec.module_diameter / 2 + 0.01
     rocks = []
-    for _ in range(count):
+    while len(rocks) < count:
         half = (rng.uniform(0.02, 0.075), rng.uniform(0.02, 0.075), rng.uniform(0.01, 0.04))
-        centre = (rng.uniform(0.1, 2.1), rng.uniform(-0.5, 0.5), half[2])
-        rocks.append(Rock(centre, half, float(rng.uniform(0, np.pi))))
+        yaw = float(rng.uniform(0, np.pi))
+        centre = (rng.uniform(-1.5 * length, 1.5), rng.uniform(-0.6, 0.6), half[2])
+        reach = float(np.hypot(half[0], half[1]))  # the box's furthest corner from its centre
+        if centre[0] - reach < 0.0 and centre[0] + reach > -length and abs(centre[1]) < reach + lane:
+            continue  # would cut into the snake where it lies
+        rocks.append(Rock(centre, half, yaw))
     return World3D(f"rocks-{seed}", tuple(rocks))
 
 

@@ -6,7 +6,8 @@ worker process) and `report(trials, results, opts) -> dict` (tables, figures, ch
 - fig5: three activation windows pressed in turn (section IV-B);
 - fig10: the six controllers on randomized peg arrays (section VI);
 - calibrate: the friction offset F_offset that fig10 uses (section VI's procedure);
+- fig6, fig7: torsional compliance on a rock and over rock piles (section IV-C, MuJoCo);
 - fig9: the hexapod levelling itself on a rising platform (section V, MuJoCo).
 """
 
-EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate", "fig9")
+EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate", "fig6", "fig7", "fig9")

@@ -13,7 +13,8 @@ J^T tau_ext averaged from 1 s to the rise. The body's roll is the simulator's gr
 the report only; the controllers see joint torques and nothing else.
 
 Check: `level` settles at no more than half the stiff stance's roll (the issue's target). The
-settled roll is the mean over the last 2 s.
+settled roll is the mean over the last 2 s. Each run also leaves a picture of the robot just
+before its end (`logs/RUN.png`: MuJoCo's offscreen renderer, or the matplotlib projection).
 """
 
 from __future__ import annotations
@@ -24,11 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.registry import build
-from tools.control import Session, run_session
-
 from .runner import Trial
 from .session import shape_series
+from .world3d import run_3d
 
 HEIGHT, RISE_AT, END = 0.03, 4.0, 12.0
 RAMP = 0.5
@@ -43,20 +42,13 @@ def world(rise_at: float = RISE_AT) -> str:
     return f"platform:{HEIGHT:g}:{rise_at:g}"
 
 
-def _run(controller: str, constants: dict, duration: float, log: Path, rise_at: float):
-    ctl = build(controller, constants)
-    rolls: list[tuple[float, float]] = []
-
-    def record(backend):  # every 0.1 s of the run: the body's roll, for the report
-        rolls.append((backend.time, backend.trunk_roll()))
-        return None
-
-    s = Session(ctl, robot="hexapod12", sim=world(rise_at), duration=duration, ramp=RAMP,
-                log=str(log), can_log=False, until=record,
-                world_options={"initial_joints": ctl.reset(0.0)})
-    summary = run_session(s)
-    if summary["exit"] != 0:
-        raise RuntimeError(f"{controller}: the daemon stopped: {summary['reason']}")
+def _run(controller: str, constants: dict, duration: float, log: Path, rise_at: float,
+         picture_at: float | None = None):
+    summary, rolls, how = run_3d(
+        controller, constants, world(rise_at), duration, log, robot="hexapod12", ramp=RAMP,
+        initial_joints=True, sample=lambda b: (b.time, b.trunk_roll()), picture_at=picture_at,
+        view={"azimuth": 180.0, "elevation": -10.0, "distance": 0.9})
+    summary["picture"] = how
     return np.array(rolls), summary
 
 
@@ -85,7 +77,7 @@ def run(trial: Trial) -> dict:
     if name in HELD:
         constants["gravity"] = gravity_feed_forward(name, out, rise)
     log = out / f"{name}.mcap"
-    rolls, summary = _run(controller, constants, end - RAMP, log, rise)
+    rolls, summary = _run(controller, constants, end - RAMP, log, rise, picture_at=end - 0.2)
     s = shape_series(log)
     settled = rolls[rolls[:, 0] >= end - 2.0, 1]
     return {"run": name, "controller": controller, "constants": constants,
@@ -94,7 +86,8 @@ def run(trial: Trial) -> dict:
             "sigma_names": s["names"], "sigma_t": s["t"][::10].round(3).tolist(),
             "sigma_d": s["sigma_d"][::10].round(5).tolist(),
             "largest_sigma_change": float(np.abs(s["sigma_d"] - s["sigma_0"]).max()),
-            "log": str(log), "wall_s": summary["wall_s"]}
+            "log": str(log), "wall_s": summary["wall_s"],
+            "picture": str(log.with_suffix(".png")), "picture_made_by": summary["picture"]}
 
 
 def report(trials: list[Trial], results: list[dict], opts) -> dict:
@@ -122,7 +115,9 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
     return {"experiment": "fig9", "checks": checks, "passed": checks[0]["passed"],
             "settled_roll_deg": doc["settled_roll_deg"],
             "per_leg_largest_sigma_change": doc["per_leg_largest_sigma_change"],
-            "files": [str(out / f) for f in ("fig9.png", "fig9.json", "fig9.csv")]}
+            "files": [str(out / f) for f in ("fig9.png", "fig9.json", "fig9.csv")]
+            + [by[k]["picture"] for k in RUNS],
+            "pictures_made_by": by["level"]["picture_made_by"]}
 
 
 def plot(path: Path, by: dict, rise_at: float) -> None:

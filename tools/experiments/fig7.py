@@ -1,0 +1,99 @@
+"""fig7: torsional compliance over a rock pile (section IV-C, Fig. 7).
+
+`torsional-windows` with omega = 1 (three twisting windows, phi_k compliant), the same shape
+held (`compliant = []`) and the open-loop `serpenoid`, each on the seeded rock piles
+`rocks:SEED+i` (the same piles for all), for up to 60 s. Reported: forward progress (the
+centre of mass's displacement along x, into the pile), the stuck rate (less than 5 cm of
+progress over the last 20 s), and cycles per metre (omega t / 2 pi over the arc length of
+the centre of mass's path in the plane), with paired comparisons against the serpenoid.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .runner import Trial
+from .stats import mean_sd, paired_permutation
+from .world3d import run_3d
+
+CONTROLLERS = {"torsional-windows": ("torsional-windows", {}),
+               "torsional-held": ("torsional-windows", {"compliant": []}),
+               "serpenoid": ("serpenoid", {})}
+SEED, TIME, STUCK_WINDOW, STUCK_PROGRESS = 2000, 60.0, 20.0, 0.05
+
+
+def trials(opts) -> list[Trial]:
+    seed = SEED if opts.seed is None else opts.seed
+    return [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
+                                           "time": opts.time or TIME}, str(opts.out))
+            for s in range(seed, seed + (opts.trials or 5)) for c in CONTROLLERS]
+
+
+def run(trial: Trial) -> dict:
+    p = trial.params
+    name, constants = CONTROLLERS[p["controller"]]
+    log = Path(trial.out) / "logs" / f"{p['controller']}-seed{p['seed']}.mcap"
+    first = p["seed"] == SEED and p["controller"] == "torsional-windows"
+    summary, xs, how = run_3d(name, constants, f"rocks:{p['seed']}", p["time"] - 1.0, log,
+                              sample=lambda b: (b.time, float(b.centre_of_mass()[0])),
+                              picture_at=p["time"] - 0.2 if first else None)
+    xs = np.array(xs)
+    late = xs[xs[:, 0] >= xs[-1, 0] - STUCK_WINDOW, 1]
+    return {"controller": p["controller"], "seed": p["seed"],
+            "progress_m": float(summary["displacement_m"][0]),
+            "stuck": bool(late[-1] - late[0] < STUCK_PROGRESS),
+            "cycles_per_m": summary["cycles_per_m"], "distance_m": summary["distance_m"],
+            "time_s": summary["control_time_s"], "log": str(log),
+            "picture": str(log.with_suffix(".png")) if how else None, "picture_made_by": how}
+
+
+def report(trials: list[Trial], results: list[dict], opts) -> dict:
+    out = Path(opts.out)
+    out.mkdir(parents=True, exist_ok=True)
+    by = {c: sorted((r for r in results if r["controller"] == c), key=lambda r: r["seed"])
+          for c in CONTROLLERS}
+    table = {}
+    for c, rows in by.items():
+        progress = [r["progress_m"] for r in rows]
+        cpm = [r["cycles_per_m"] for r in rows]
+        table[c] = {"progress_mean": mean_sd(progress)[0], "progress_sd": mean_sd(progress)[1],
+                    "cycles_per_m_mean": mean_sd(cpm)[0], "cycles_per_m_sd": mean_sd(cpm)[1],
+                    "stuck": sum(r["stuck"] for r in rows), "n": len(rows),
+                    "progress": progress}
+    comparisons = []
+    for c in ("torsional-windows", "torsional-held"):
+        diff, p = paired_permutation([r["progress_m"] for r in by[c]],
+                                     [r["progress_m"] for r in by["serpenoid"]])
+        comparisons.append({"pair": f"{c} - serpenoid", "progress_difference_m": diff,
+                            "p_two_sided": p})
+    doc = {"experiment": "fig7", "table": table, "comparisons": comparisons, "trials": results}
+    (out / "fig7.json").write_text(json.dumps(doc, indent=2) + "\n")
+    with open(out / "fig7.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["controller", "seed", "progress_m", "stuck", "cycles_per_m", "distance_m"])
+        for r in results:
+            w.writerow([r["controller"], r["seed"], r["progress_m"], r["stuck"],
+                        r["cycles_per_m"], r["distance_m"]])
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    for i, (c, row) in enumerate(table.items()):
+        for x in row["progress"]:
+            ax.hlines(x, i - 0.25, i + 0.25, color="black")
+        ax.hlines(row["progress_mean"], i - 0.35, i + 0.35, color="red", lw=3)
+        ax.errorbar(i, row["progress_mean"], yerr=row["progress_sd"], color="red", capsize=6)
+    ax.set_xticks(range(len(table)), list(table))
+    ax.set_ylabel("forward progress, m")
+    ax.set_title("Fig. 7: over rock piles")
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig7.png", dpi=110)
+    plt.close(fig)
+    pictures = [r["picture"] for r in results if r["picture"]]
+    return {"experiment": "fig7", "table": table, "comparisons": comparisons,
+            "files": [str(out / f) for f in ("fig7.png", "fig7.json", "fig7.csv")] + pictures}
