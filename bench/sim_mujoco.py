@@ -9,7 +9,8 @@
 2. Baseline, same process: the same commands replayed straight into a fresh backend (MuJoCo
    and the module motors, no bus, firmware or driver), and bare `mj_step` calls alone.
 
-The hexapod's world is not built yet (issue 7 is in progress), so it has no row.
+3. The same two figures for the hexapod standing on `platform` (the slab rises 3 cm at 4 s)
+   under `hexapod-level`, fig9's controller.
 """
 
 from __future__ import annotations
@@ -32,12 +33,20 @@ from sim.server import SimulatedModules
 N, DT = 18, 0.01
 
 
-def through_the_bus(seconds: float, seed: int) -> tuple[dict, list]:
-    be = MujocoBackend(parse_world_3d(f"rocks:{seed}"))
-    ctl = build("three-windows")
+def _backend(world: str, robot: str, ctl):
+    from sim.robots import ROBOTS
+    spec = ROBOTS[robot]
+    q = ctl.reset(0.0) if robot == "hexapod12" else None  # the hexapod starts standing
+    return MujocoBackend(parse_world_3d(world), spec, initial_joints=q), spec.n_modules
+
+
+def through_the_bus(seconds: float, world: str, robot: str = "snake18",
+                    controller: str = "three-windows") -> tuple[dict, list]:
+    ctl = build(controller)
+    be, n = _backend(world, robot, ctl)
     commands = []
-    host, sim = pair(lambda end: SimulatedModules(end, "snake18", backend=be, mode="lockstep"))
-    with ModuleGroup(host, range(1, N + 1), feedback_timeout=1.0) as group:
+    host, sim = pair(lambda end: SimulatedModules(end, robot, backend=be, mode="lockstep"))
+    with ModuleGroup(host, range(1, n + 1), feedback_timeout=1.0) as group:
         group.discover(strict=True)
         group.enable()
         theta = ctl.reset()
@@ -55,12 +64,13 @@ def through_the_bus(seconds: float, seed: int) -> tuple[dict, list]:
             "displacement_m": np.round(be.displacement(), 4).tolist()}, commands
 
 
-def physics_only(commands: list, seed: int) -> dict:
-    be = MujocoBackend(parse_world_3d(f"rocks:{seed}"))
-    ones = np.ones(N)
+def physics_only(commands: list, world: str, robot: str = "snake18",
+                 controller: str = "three-windows") -> dict:
+    be, n = _backend(world, robot, build(controller))
+    ones = np.ones(n)
     t0 = time.perf_counter()
     for theta in commands:
-        be.command(np.full(N, POSITION), theta, 0 * ones, 6 * ones, 7 * ones)
+        be.command(np.full(n, POSITION), theta, 0 * ones, 6 * ones, 7 * ones)
         be.step(DT)
     wall = time.perf_counter() - t0
     steps = 2000
@@ -80,11 +90,16 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    bus, commands = through_the_bus(args.seconds, args.seed)
+    world = f"rocks:{args.seed}"
+    bus, commands = through_the_bus(args.seconds, world)
+    hexa = ("platform", "hexapod12", "hexapod-level")
+    hbus, hcommands = through_the_bus(args.seconds, *hexa)
     result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
                          f"{platform.machine()}, mujoco {mujoco.__version__}",
               "target_rtf": 10.0, "through_the_bus": bus,
-              "physics_only": physics_only(commands, args.seed)}
+              "physics_only": physics_only(commands, world),
+              "hexapod": {"through_the_bus": hbus,
+                          "physics_only": physics_only(hcommands, *hexa)}}
     if args.json:
         print(json.dumps(result, indent=2))
         return
@@ -95,7 +110,11 @@ def main() -> None:
           f"us per cycle)")
     print(f"  physics only, same commands: x{p['rtf']:.1f} ({p['step_us_mean']:.0f} us per 10 ms "
           f"step); bare mj_step {p['mj_step_us']:.1f} us (x{p['rtf_mj_step_alone']:.1f})")
-    print(f"  target: x{result['target_rtf']:.0f} through the bus")
+    h, hp = result["hexapod"]["through_the_bus"], result["hexapod"]["physics_only"]
+    print(f"  hexapod12 on platform (hexapod-level): x{h['rtf']:.1f} through the bus "
+          f"({h['cycle_us_mean']:.0f} us per cycle); physics only x{hp['rtf']:.1f}; bare mj_step "
+          f"{hp['mj_step_us']:.1f} us")
+    print(f"  target: x{result['target_rtf']:.0f} through the bus (the snake on rocks)")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ import sys
 import threading
 
 from .planar.worlds import HELP as WORLD_HELP
-from .robots import ROBOTS, planar_backend
+from .mujoco_worlds import is_3d
+from .robots import ROBOTS, planar_backend, world_backend
 from .server import MODES, SimulatedModules
 
 
@@ -26,7 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--physics-dt", type=float, default=0.001, help="physics step, s")
     p.add_argument("--first-node", type=int, default=1, help="node id of module 0 (the head)")
     p.add_argument("--world", default=None,
-                   help="planar world for snake18 (pymunk): " + WORLD_HELP + "; default: "
+                   help="planar world for snake18 (pymunk): " + WORLD_HELP + "; or 3-D "
+                        "(MuJoCo): flat | rock | rocks:SEED for snake18, platform[:H[:AT]] for "
+                        "hexapod12; default: "
                         "ideal independent joints, no world")
     p.add_argument("--push", action="append", default=[], metavar="LINK:FX,FY:START-END[:link]",
                    help="push planar link LINK (0 = head .. 9) with force (FX, FY) N from START to "
@@ -37,6 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="record the run: an animated .gif, or a .png strip of moments")
     p.add_argument("--json", action="store_true", help="print a JSON summary on exit")
     p.set_defaults(func=run)
+
+
+def _stance(robot: str):
+    """The hexapod starts standing in its nominal stance (eq. 19, A = 0.5 on every leg)."""
+    from controller.shapes import HexapodLegs
+    return HexapodLegs().theta(HexapodLegs().sigma0, 0.0)
 
 
 def parse_push(text: str):
@@ -70,9 +79,16 @@ def run(args: argparse.Namespace) -> int:
             print("sea sim: --push, --snapshot and --record need a --world", file=sys.stderr)
             return 2
         try:
-            backend = planar_backend(ROBOTS[args.robot], args.world, args.physics_dt,
-                                     record_every=max(1, int(round(0.1 * args.rate)))
-                                     if args.record else 0)
+            if is_3d(args.world):  # MuJoCo: a snapshot is a picture; no pushes or recordings
+                if args.push or args.record:
+                    raise ValueError("--push and --record are for the planar worlds")
+                backend = world_backend(ROBOTS[args.robot], args.world, args.physics_dt,
+                                        **({"initial_joints": _stance(args.robot)}
+                                           if args.robot == "hexapod12" else {}))
+            else:
+                backend = planar_backend(ROBOTS[args.robot], args.world, args.physics_dt,
+                                         record_every=max(1, int(round(0.1 * args.rate)))
+                                         if args.record else 0)
             for text in args.push:
                 backend.world.add_push(parse_push(text))
         except ValueError as exc:
@@ -95,7 +111,15 @@ def run(args: argparse.Namespace) -> int:
                "simulated_time": sim.backend.time, "syncs": sim.firmware.syncs,
                "frames_sent": sim.frames_sent, "send_errors": sim.send_errors,
                "frames_invalid": sim.firmware.frames_invalid.tolist()}
-    if backend is not None:
+    if backend is not None and is_3d(args.world):
+        summary["world"] = args.world
+        summary["distance_m"] = backend.distance()
+        summary["displacement_m"] = backend.displacement().tolist()
+        if args.snapshot:
+            from .mujoco.render import picture
+            how = picture(backend, args.snapshot)
+            print(f"sea sim: snapshot {args.snapshot} ({how})", flush=True)
+    elif backend is not None:
         summary["world"] = args.world
         summary["pegs"] = len(backend.world.pegs)
         summary.update({k: v for k, v in backend.metrics(0.0).items() if k != "cycles"})

@@ -277,3 +277,27 @@ def test_a_tripped_module_makes_a_safe_stop(tmp_path, capsys):
     assert code == 1 and "tripped" in capsys.readouterr().out
     events = [m for t, _, m in read_messages(log) if t == "/events"]
     assert events[-1]["kind"] == "tripped" and events[-1]["nodes"]
+
+
+def test_the_hexapod_world_served_by_sea_sim_in_another_process(hub, tmp_path):
+    """`sea sim --world platform` serves the MuJoCo hexapod (standing) over the hub; the
+    daemon drives it from another process; SIGTERM leaves a picture of the world."""
+    snap = tmp_path / "hexapod.png"
+    sim = sea("sim", "--bus", hub, "--robot", "hexapod12", "--world", "platform:0.03:0.5",
+              "--snapshot", str(snap), "--json")
+    try:
+        time.sleep(1.5)
+        ctl = sea("control", "--bus", hub, "--robot", "hexapod12", "--lockstep",
+                  "--controller", "hexapod-level", "--duration", "1", "--ramp", "0.2", "--json")
+        out, err = ctl.communicate(timeout=120)
+        assert ctl.returncode == 0, err
+        assert json.loads(out.strip().splitlines()[-1])["loop"]["missing_feedback"] == 0
+    finally:
+        sim.send_signal(signal.SIGTERM)
+        out, err = sim.communicate(timeout=30)
+    assert sim.returncode == 0, err
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["world"] == "platform:0.03:0.5" and summary["simulated_time"] > 1.0
+    assert snap.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    bad = sea("sim", "--bus", hub, "--world", "rocks:1", "--record", str(tmp_path / "r.gif"))
+    assert bad.wait(timeout=30) == 2 and "planar" in bad.stderr.read()

@@ -237,6 +237,9 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
             options = dict(s.world_options)
             if not _is_3d(s.sim):
                 options.setdefault("record_every", 0)
+            elif s.robot == "hexapod12":  # placed standing in the controller's nominal stance:
+                # bent into it on the floor, the legs would fight through the feet's friction
+                options.setdefault("initial_joints", controller.reset(0.0))
             backend = world_backend(spec, s.sim, **options)
             for push in s.pushes:
                 if not hasattr(backend.world, "add_push"):
