@@ -45,7 +45,9 @@ from sim.mujoco_worlds import is_3d as _is_3d
 
 from .mcaplog import McapLog
 
-DEFAULT_CONTROLLER = {"snake18": "three-windows", "hexapod12": "hexapod-anti-compliant"}
+# the hexapod's default is fig9's hexapod-level: the per-leg hexapod-anti-compliant is unstable
+# at its default gains (docs/experiments.md)
+DEFAULT_CONTROLLER = {"snake18": "three-windows", "hexapod12": "hexapod-level"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
