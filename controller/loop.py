@@ -18,7 +18,8 @@ Around the loop:
 - **Lost module.** A module whose feedback is missing for `lost_after` cycles in a row is lost.
   The loop then disables every module at once (a safe stop, no ramp) and reports failure
   (exit code 1 from the command line). It never carries on silently. A module that reports a
-  fault, an e-stop or an expired watchdog in its status gets the same safe stop.
+  fault, an e-stop or an expired watchdog in its status, or that is no longer enabled (one that
+  rebooted comes back DISABLED), gets the same safe stop: the loop never re-enables a module.
 - **tau_ext** is the negated spring torque the modules report (see docs/controller.md). A
   module whose feedback is missing this cycle keeps its last torque.
 """
@@ -37,6 +38,7 @@ from sea_modules.protocol.constants import Status
 from .interface import Controller
 
 TRIPPED = int(Status.FAULT | Status.ESTOP | Status.WATCHDOG)
+ENABLED = int(Status.ENABLED)
 
 Sink = Callable[[str, float, dict], None]  # (topic, time in s, message)
 
@@ -123,8 +125,9 @@ class ControlLoop:
         return fb
 
     def _tripped(self, fb) -> list[int]:
-        """Modules whose fresh feedback says they stopped obeying: fault, e-stop, watchdog."""
-        bad = (fb.status & TRIPPED) != 0
+        """Modules whose fresh feedback says they stopped obeying: fault, e-stop, watchdog,
+        or no longer enabled (a module that rebooted comes back DISABLED, and limp)."""
+        bad = ((fb.status & TRIPPED) != 0) | ((fb.status & ENABLED) == 0)
         return [self.group.nodes[i] for i in np.flatnonzero(bad & fb.fresh)]
 
     def _lost(self) -> list[int]:
@@ -179,8 +182,9 @@ class ControlLoop:
                 return LoopResult(False, f"lost module(s) {lost}", self.stats, self.t)
             tripped = self._tripped(fb)
             if tripped:
-                self.event("tripped", f"node(s) {tripped} report a fault, e-stop or watchdog "
-                           "expiry: safe stop", level="error", nodes=tripped)
+                self.event("tripped", f"node(s) {tripped} report a fault, an e-stop, a watchdog "
+                           "expiry or no longer being enabled (a reboot): safe stop",
+                           level="error", nodes=tripped)
                 self._safe_stop()
                 return LoopResult(False, f"module(s) {tripped} tripped", self.stats, self.t)
             skipped = 0

@@ -9,6 +9,7 @@ import sys
 import threading
 
 from .planar.worlds import HELP as WORLD_HELP
+from .faults import parse_fault
 from .mujoco_worlds import is_3d
 from .robots import ROBOTS, planar_backend, world_backend
 from .server import MODES, SimulatedModules
@@ -35,6 +36,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="push planar link LINK (0 = head .. 9) with force (FX, FY) N from START to "
                         "END s of simulated time, in world axes (or the link's own with :link); "
                         "repeatable")
+    p.add_argument("--fault", action="append", default=[], metavar="KIND:NODES[:RATE][@START[-END]]",
+                   help="inject a fault (sim/faults.py): drop, duplicate, corrupt, silent, reboot; "
+                        "e.g. drop:3:0.1@2-5, reboot:7@4; repeatable")
+    p.add_argument("--fault-seed", type=int, default=0, help="seed of the faults' randomness")
     p.add_argument("--snapshot", metavar="PNG", help="save a picture of the world on exit")
     p.add_argument("--record", metavar="GIF_OR_PNG",
                    help="record the run: an animated .gif, or a .png strip of moments")
@@ -94,9 +99,14 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             print(f"sea sim: {exc}", file=sys.stderr)
             return 2
+    try:
+        faults = [parse_fault(text) for text in args.fault]
+    except ValueError as exc:
+        print(f"sea sim: {exc}", file=sys.stderr)
+        return 2
     sim = SimulatedModules(args.bus, args.robot, mode=args.mode, rate=args.rate,
                            physics_dt=args.physics_dt, first_node=args.first_node,
-                           backend=backend)
+                           backend=backend, faults=faults, fault_seed=args.fault_seed)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -111,6 +121,8 @@ def run(args: argparse.Namespace) -> int:
                "simulated_time": sim.backend.time, "syncs": sim.firmware.syncs,
                "frames_sent": sim.frames_sent, "send_errors": sim.send_errors,
                "frames_invalid": sim.firmware.frames_invalid.tolist()}
+    if sim.faults is not None:
+        summary["faults"] = sim.faults.counts
     if backend is not None and is_3d(args.world):
         summary["world"] = args.world
         summary["distance_m"] = backend.distance()

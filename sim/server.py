@@ -8,6 +8,8 @@ Two clocks, as DESIGN section 3 asks:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import threading
 import time
 
@@ -17,6 +19,7 @@ from sea_modules.bus import open_bus
 
 from .backend import PhysicsBackend
 from .firmware import ModuleFirmware
+from .faults import Fault, FaultInjector
 from .robots import RobotSpec, ideal_backend, robot
 
 MODES = ("lockstep", "realtime")
@@ -25,7 +28,8 @@ MODES = ("lockstep", "realtime")
 class SimulatedModules:
     def __init__(self, bus: can.BusABC | str, robot_spec: RobotSpec | str = "snake18", *,
                  backend: PhysicsBackend | None = None, mode: str = "lockstep",
-                 rate: float = 100.0, physics_dt: float = 0.001, first_node: int = 1) -> None:
+                 rate: float = 100.0, physics_dt: float = 0.001, first_node: int = 1,
+                 faults: Sequence[Fault] = (), fault_seed: int = 0) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if not rate > 0:
@@ -37,7 +41,10 @@ class SimulatedModules:
         self.mode, self.rate, self.period = mode, rate, 1.0 / rate
         self.physics_dt = physics_dt
         nodes = range(first_node, first_node + self.spec.n_modules)
-        self.firmware = ModuleFirmware(nodes, self.backend, self._send)
+        # faults (sim.faults) sit between the firmware and the bus
+        self.faults = FaultInjector(faults, self._send, seed=fault_seed) if faults else None
+        self.firmware = ModuleFirmware(nodes, self.backend,
+                                       self.faults.send if self.faults else self._send)
         self.frames_sent = 0
         self.send_errors = 0
         self._stop = threading.Event()
@@ -87,6 +94,7 @@ class SimulatedModules:
                 if synced and not realtime:
                     self.backend.step(self.period)
             fw.tick(self.module_time(), wall, supervise=realtime)
+            self._fault_tick(wall)
 
     # ------------------------------------------------------------------ in process
     def boot_in_process(self) -> None:
@@ -105,10 +113,18 @@ class SimulatedModules:
                      extended=msg.is_extended_id or msg.is_fd):
             self.backend.step(self.period)
         fw.tick(self.backend.time, wall)
+        self._fault_tick(wall)
 
     def idle(self) -> None:
         """Let the modules' clocks run while no frame arrives (in-process bus)."""
-        self.firmware.tick(self.backend.time, time.perf_counter())
+        wall = time.perf_counter()
+        self.firmware.tick(self.backend.time, wall)
+        self._fault_tick(wall)
+
+    def _fault_tick(self, wall: float) -> None:
+        if self.faults is not None:
+            fw, now = self.firmware, self.module_time()
+            self.faults.tick(now, lambda mask: fw._reboot(mask, now, wall), fw.nodes)
 
     def _run_guarded(self) -> None:
         try:

@@ -190,6 +190,7 @@ class Session:
     metadata: dict = field(default_factory=dict)  # extra MCAP metadata records
     world_options: dict = field(default_factory=dict)  # to the planar backend: ground_friction,
     #   initial_joints, ...
+    faults: list = field(default_factory=list)  # sim.faults.Fault, in the embedded modules
 
     @property
     def mode(self) -> str:
@@ -252,7 +253,8 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
         # the embedded simulator answers in the loop's own thread (sim.inprocess): one control
         # period of physics per SYNC, paced by the loop's deadlines when --realtime
         bus_spec, sim = pair(lambda end: SimulatedModules(end, spec, backend=backend,
-                                                          rate=s.rate, mode="lockstep"))
+                                                          rate=s.rate, mode="lockstep",
+                                                          faults=s.faults))
     lockstep = s.mode == "lockstep"
     if not lockstep:
         # A thread waiting for the GIL asks its holder to drop it after the switch interval,
@@ -314,6 +316,8 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
             log.close()
     summary = _summary(s, controller, result, wall, backend, end)
     summary["exit"] = 0 if result.ok else 1
+    if sim is not None and sim.faults is not None:
+        summary["faults"] = sim.faults.counts
     return summary
 
 
