@@ -1,0 +1,82 @@
+"""Fuzzing (issue 8): 10^5 random frames each at the decoder, the module firmware and the
+driver. Nothing escapes but the documented InvalidFrame; a frame a module counts as invalid
+changes none of its state; the driver counts every frame it is handed."""
+
+from __future__ import annotations
+
+import time
+
+import can
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sea_modules import ModuleGroup
+from sea_modules.protocol import InvalidFrame
+from sea_modules.protocol.frames import FRAMES
+from sim.inprocess import pair
+from sim.robots import ideal_backend, robot
+from sim.firmware import ModuleFirmware
+from sim.server import SimulatedModules
+
+BATCH, EXAMPLES = 1000, 100  # 10^5 frames per property
+frames = st.lists(st.tuples(st.integers(0, 0x7FF), st.binary(max_size=8)),
+                  min_size=BATCH, max_size=BATCH)
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True)
+@given(frames)
+def test_the_decoder_only_ever_raises_invalid_frame(batch):
+    for i, (_, payload) in enumerate(batch):
+        spec = FRAMES[i % len(FRAMES)]
+        try:
+            values = spec.decode(payload)
+        except InvalidFrame:
+            continue
+        assert isinstance(values, dict) and len(payload) == spec.length
+
+
+def _module_state(fw, i):
+    return (int(fw.state[i]), float(fw.setpoint[i]),
+            tuple(float(v[i]) for v in fw.config.values()))
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True)
+@given(frames)
+def test_the_firmware_survives_random_frames_and_invalid_ones_change_nothing(batch):
+    spec = robot("snake18")
+    fw = ModuleFirmware(spec.nodes, ideal_backend(spec), lambda arb, data: None)
+    fw.boot(0.0, 0.0)
+    for k, (arb, payload) in enumerate(batch):
+        before_invalid = fw.frames_invalid.copy()
+        before = [_module_state(fw, i) for i in range(fw.n)]
+        fw.handle(arb, payload, now=0.001 * k, wall=0.001 * k)
+        for i in np.flatnonzero(fw.frames_invalid > before_invalid):
+            assert _module_state(fw, i) == before[i], (hex(arb), payload.hex())
+
+
+def test_the_driver_counts_every_random_frame_and_still_works():
+    host, sim = pair(lambda end: SimulatedModules(end, "snake18", mode="lockstep"))
+    rng = np.random.default_rng(8)
+    n = 100_000
+    with ModuleGroup(host, range(1, 19), feedback_timeout=1.0) as group:
+        group.discover(strict=True)
+        before = group.counters().frames_received
+        for _ in range(n):
+            size = int(rng.integers(0, 9))
+            msg = can.Message(arbitration_id=int(rng.integers(0, 0x800)),
+                              data=rng.integers(0, 256, size).astype(np.uint8).tobytes(),
+                              is_extended_id=False, timestamp=time.time())
+            group._dispatch(msg)  # the receiver thread's own path for each frame
+        counters = group.counters()
+        # every fuzzed frame counted once; the real modules' heartbeats arrive meanwhile
+        # (10 per second from 18 modules)
+        assert n <= counters.frames_received - before < n + 1000
+        assert counters.invalid_frames > 0
+        # a fuzzed host is still a working host: enable and cycle with fresh feedback
+        group.enable()
+        fb = group.cycle(np.zeros(18))
+        fb = group.cycle(np.zeros(18))
+        assert fb.fresh.all()
+    host.shutdown()
+    sim.bus.shutdown()
