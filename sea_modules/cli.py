@@ -2,6 +2,7 @@
 
     sea bus scan --bus SPEC              nodes, states, serials, firmware and protocol versions
     sea bus dump --bus SPEC -o run.log   every frame, in candump -L format (cantools decode reads it)
+    sea bus monitor --bus SPEC           live decoded view, a line per frame id (as cansniffer)
     sea bus estop --bus SPEC             latch e-stop on every module
     sea bus clear --bus SPEC --node N    clear faults / e-stop (-> DISABLED)
     sea bus config get|set --bus SPEC --node N REGISTER [VALUE]
@@ -20,7 +21,8 @@ import can
 
 from .bus import open_bus
 from .driver import ConfigError, DriverError, ModuleGroup, StateError
-from .protocol import REGISTERS, State
+from .protocol import REGISTERS, InvalidFrame, State
+from .protocol.frames import classify
 
 ALL_NODES = range(1, 128)
 
@@ -45,6 +47,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("--duration", type=float, default=None, help="stop after S seconds")
     q.add_argument("--count", type=int, default=None, help="stop after N frames")
     q.set_defaults(func=dump)
+
+    q = with_bus("monitor", "live decoded view of the bus, one line per frame id (as cansniffer)")
+    q.add_argument("--duration", type=float, default=None, help="stop after S seconds")
+    q.add_argument("--count", type=int, default=None, help="stop after N frames")
+    q.add_argument("--interval", type=float, default=0.5, help="refresh every S seconds")
+    q.set_defaults(func=monitor)
 
     q = with_bus("estop", "latch e-stop on every module")
     q.set_defaults(func=estop)
@@ -110,6 +118,71 @@ def dump(args: argparse.Namespace) -> int:
             out.close()
         bus.shutdown()
     print(f"sea bus dump: {n} frames", file=sys.stderr)
+    return 0
+
+
+def describe_frame(arbitration_id: int, data: bytes) -> tuple[str, str]:
+    """(kind and address, decoded fields) of one frame, for people: unknown ids and malformed
+    payloads say so rather than raise."""
+    hit = classify(arbitration_id)
+    if hit is None:
+        return f"0x{arbitration_id:03X} ?", f"not protocol v1 ({data.hex() or 'empty'})"
+    spec, address = hit
+    where = {"node": f" node {address}", "group": f" group {address}"}.get(spec.addressing, "")
+    try:
+        values = spec.decode(data)
+    except InvalidFrame as exc:
+        return spec.name + where, f"INVALID: {exc}"
+    text = " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                    for k, v in values.items())
+    return spec.name + where, text
+
+
+def monitor(args: argparse.Namespace) -> int:
+    """The latest frame of every id with its rate, decoded, redrawn in place on a terminal
+    (a snapshot per interval otherwise); --json prints one object per snapshot."""
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    bus = open_bus(args.bus)
+    latest: dict[int, tuple[bytes, int]] = {}  # id -> (last payload, count)
+    n, t0 = 0, time.monotonic()
+    end = None if args.duration is None else t0 + args.duration
+    next_draw = t0 + args.interval
+    tty = sys.stdout.isatty() and not args.json
+
+    def draw() -> None:
+        elapsed = max(time.monotonic() - t0, 1e-9)
+        rows = []
+        for arb in sorted(latest):
+            data, count = latest[arb]
+            kind, text = describe_frame(arb, data)
+            rows.append({"id": arb, "kind": kind, "count": count, "rate_hz": count / elapsed,
+                         "data": data.hex(), "decoded": text})
+        if args.json:
+            print(json.dumps({"t": round(elapsed, 3), "frames": n, "ids": rows}), flush=True)
+            return
+        lines = [f"sea bus monitor {args.bus}: {n} frames in {elapsed:.1f} s"]
+        lines += [f"{r['id']:03X} {r['kind']:<22} {r['rate_hz']:7.1f}/s  {r['data']:<16}  "
+                  f"{r['decoded']}" for r in rows]
+        print(("\x1b[H\x1b[J" if tty else "") + "\n".join(lines), flush=True)
+
+    try:
+        while not stop.is_set() and (args.count is None or n < args.count):
+            now = time.monotonic()
+            if end is not None and now >= end:
+                break
+            msg = bus.recv(timeout=min(0.1, max(0.0, next_draw - now)))
+            if msg is not None and not msg.is_error_frame and not msg.is_extended_id:
+                data, count = latest.get(msg.arbitration_id, (b"", 0))
+                latest[msg.arbitration_id] = (bytes(msg.data), count + 1)
+                n += 1
+            if time.monotonic() >= next_draw:
+                draw()
+                next_draw += args.interval
+    finally:
+        bus.shutdown()
+    draw()
     return 0
 
 

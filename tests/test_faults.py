@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 
 from controller.registry import build
 from sea_modules import ModuleGroup
+from sea_modules.protocol.frames import FEEDBACK
 from sim.faults import Fault, parse_fault
 from sim.inprocess import pair
 from sim.server import SimulatedModules
@@ -103,3 +106,27 @@ def test_sea_sim_refuses_a_bad_fault_spec():
     r = subprocess.run([sys.executable, "-m", "tools.cli", "sim", "--bus", "virtual:f",
                         "--fault", "melt:3"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--fault 'melt:3'" in r.stderr
+
+
+def test_sea_bus_monitor_decodes_the_bus_and_names_malformed_frames(capsys):
+    import can as _can
+    import threading as _threading
+
+    from tools.cli import main
+    with SimulatedModules("virtual:monitor", "snake18"):
+        poke = _can.Bus(interface="virtual", channel="monitor")
+
+        def malformed():
+            time.sleep(0.2)  # a FEEDBACK from node 4, one byte short
+            poke.send(_can.Message(arbitration_id=FEEDBACK.frame_id(4), data=bytes(7),
+                                   is_extended_id=False))
+
+        _threading.Thread(target=malformed).start()
+        assert main(["bus", "monitor", "--bus", "virtual:monitor", "--duration", "0.6",
+                     "--interval", "0.3", "--json"]) == 0
+        poke.shutdown()
+    last = [json.loads(line) for line in capsys.readouterr().out.splitlines()][-1]
+    kinds = {row["kind"]: row for row in last["ids"]}
+    assert all(f"HEARTBEAT node {n}" in kinds for n in range(1, 19))
+    assert kinds["HEARTBEAT node 1"]["decoded"].startswith("state=1 ")
+    assert kinds["FEEDBACK node 4"]["decoded"].startswith("INVALID: ")
