@@ -57,8 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--bus", help="modules on this bus: socketcan:can0, remote:ws://127.0.0.1:P")
     where.add_argument("--sim", metavar="WORLD",
                        help="embedded simulator: ideal | free | pegs:SEED | lattice:SPACING | "
-                            "hex:SPACING (planar, pymunk) | flat | rock | rocks:SEED (3-D, "
-                            "MuJoCo); the worlds hold the snake18")
+                            "hex:SPACING (planar, pymunk; snake18) | flat | rock | rocks:SEED "
+                            "(3-D, MuJoCo; snake18) | platform[:H[:AT]] (3-D; hexapod12)")
     p.add_argument("--robot", choices=sorted(DEFAULT_CONTROLLER), default="snake18")
     p.add_argument("--controller", default=None,
                    help=f"a name ({', '.join(available())}) or a TOML file")
@@ -82,6 +82,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-can-log", action="store_true", help="leave raw frames out of the log")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
+
+
+def default_watchdog_ms(rate: float) -> float:
+    """The modules' watchdog unless asked otherwise: 50 ms or 5 control periods, the longer."""
+    return max(50.0, 5000.0 / rate)
 
 
 def load_controller(spec: str | None, robot: str) -> tuple[Controller, dict[str, float]]:
@@ -204,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     if args.realtime and not args.sim:
         raise ValueError("--realtime is for the embedded simulator (--sim)")
     controller, file_registers = load_controller(args.controller, args.robot)
-    watchdog = args.watchdog_ms or max(50.0, 5000.0 / args.rate)
+    watchdog = args.watchdog_ms or default_watchdog_ms(args.rate)
     session = Session(controller, args.robot, sim=args.sim, bus=args.bus, rate=args.rate,
                       duration=args.duration, ramp=args.ramp, realtime=args.realtime,
                       lockstep=args.lockstep, lost_after=args.lost_after,
@@ -228,7 +233,7 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
     stop = stop or threading.Event()
     controller = s.controller
     if not s.registers:
-        s.registers = {"watchdog_ms": max(50.0, 5000.0 / s.rate)}
+        s.registers = {"watchdog_ms": default_watchdog_ms(s.rate)}
     sim = backend = None
     bus_spec = s.bus
     if s.sim:
@@ -293,8 +298,8 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
                     log.write("/events", 0.0, {"level": "error", "kind": "setup",
                                                "text": str(exc)})
                 return {"exit": 1, "ok": False, "reason": f"setup: {exc}", "log": s.log}
-            config = LoopConfig(rate=s.rate, mode="lockstep" if lockstep else "realtime",
-                                duration=s.duration, ramp=s.ramp, lost_after=s.lost_after)
+            config = LoopConfig(rate=s.rate, mode=s.mode, duration=s.duration, ramp=s.ramp,
+                                lost_after=s.lost_after)
             loop = ControlLoop(group, controller, config, sink=_sink(log, backend, s.rate, end),
                                on_ready=notify.ready, on_alive=notify.alive)
             t_wall = time.perf_counter()

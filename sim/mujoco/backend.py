@@ -49,7 +49,6 @@ class MujocoBackend(PhysicsBackend):
                 if self.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
         self._root = int(self.model.jnt_bodyid[root[0]]) if root else 0
         self._platform = self.world.platform
-        self._slab_z0 = SLAB_Z0
         if initial_joints is not None:  # placed in a pose, motors and springs at rest there
             q = np.asarray(initial_joints, dtype=float)
             if q.shape != (self.n,):
@@ -79,7 +78,7 @@ class MujocoBackend(PhysicsBackend):
         platform, h = self._platform, self.physics_dt
         for i in range(steps):
             if platform is not None:  # the slab's top, flush with the floor until it rises
-                data.mocap_pos[0, 2] = self._slab_z0 + platform.z(self.time + (i + 1) * h)
+                data.mocap_pos[0, 2] = SLAB_Z0 + platform.z(self.time + (i + 1) * h)
             data.ctrl[:] = k * (motors.drive(theta, h) - theta)
             mujoco.mj_step(model, data)
             theta = data.qpos[qadr]

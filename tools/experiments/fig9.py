@@ -46,7 +46,7 @@ def _run(controller: str, constants: dict, duration: float, log: Path, rise_at: 
          picture_at: float | None = None):
     summary, rolls, how = run_3d(
         controller, constants, world(rise_at), duration, log, robot="hexapod12", ramp=RAMP,
-        initial_joints=True, sample=lambda b: (b.time, b.trunk_roll()), picture_at=picture_at,
+        sample=lambda b: (b.time, b.trunk_roll()), picture_at=picture_at,
         view={"azimuth": 180.0, "elevation": -10.0, "distance": 0.9})
     summary["picture"] = how
     return np.array(rolls), summary

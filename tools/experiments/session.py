@@ -13,13 +13,14 @@ from tools.mcaplog import read_messages
 
 
 def daemon_run(controller: str, constants: dict, world: str, duration: float, log: Path, *,
-               ramp: float = 1.0, pushes=(), until=None, can_log: bool = False,
-               metadata: dict | None = None, world_options: dict | None = None) -> dict:
+               robot: str = "snake18", ramp: float = 1.0, pushes=(), until=None,
+               can_log: bool = False, metadata: dict | None = None,
+               world_options: dict | None = None) -> dict:
     """The daemon's summary of one lockstep run at 100 Hz. Raw CAN frames are left out of the
     log unless asked for (they are a third of its size and add nothing to the figures)."""
     ctl = build(controller, constants)
     log.parent.mkdir(parents=True, exist_ok=True)
-    session = Session(ctl, sim=world, duration=duration, ramp=ramp, log=str(log),
+    session = Session(ctl, robot=robot, sim=world, duration=duration, ramp=ramp, log=str(log),
                       can_log=can_log, pushes=list(pushes), until=until,
                       metadata=metadata or {}, world_options=world_options or {})
     summary = run_session(session)
