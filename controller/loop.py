@@ -20,12 +20,19 @@ Around the loop:
   (exit code 1 from the command line). It never carries on silently. A module that reports a
   fault, an e-stop or an expired watchdog in its status, or that is no longer enabled (one that
   rebooted comes back DISABLED), gets the same safe stop: the loop never re-enables a module.
+- **Setpoint limits.** Before they go out, setpoints are clamped to each module's position
+  limits and moved at most `speed_limit * dt` per cycle (`Limits`, read from the modules'
+  registers): the modules clamp them again on their side. A controller output that is not
+  finite is a safe stop, never a "keep" on the wire.
 - **tau_ext** is the negated spring torque the modules report (see docs/controller.md). A
-  module whose feedback is missing this cycle keeps its last torque.
+  module whose feedback is missing this cycle keeps its last torque. A torque beyond
+  `implausible` x its `torque_limit` cannot come through a healthy spring (the motor would
+  slip first): that feedback is counted and treated as missing.
 """
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -43,15 +50,43 @@ ENABLED = int(Status.ENABLED)
 Sink = Callable[[str, float, dict], None]  # (topic, time in s, message)
 
 
+@dataclass(frozen=True)
+class Limits:
+    """Per-module limits the host applies to its setpoints and to the feedback it trusts: the
+    modules' own position_min, position_max, speed_limit and torque_limit registers."""
+
+    position_min: np.ndarray
+    position_max: np.ndarray
+    speed_limit: np.ndarray  # rad/s
+    torque_limit: np.ndarray  # N m
+
+    @classmethod
+    def read(cls, group) -> "Limits":
+        """Read them from the modules of `group` (a ModuleGroup)."""
+        def column(name: str) -> np.ndarray:
+            values = group.read_all(name)
+            return np.array([values[n] for n in group.nodes])
+        return cls(*(column(name) for name in
+                     ("position_min", "position_max", "speed_limit", "torque_limit")))
+
+
+def default_lost_after(rate: float, watchdog_ms: float) -> int:
+    """Cycles of missing feedback after which a module is lost: as long as the modules' own
+    watchdog (the patience they give the host), and never fewer than 3."""
+    return max(3, math.ceil(watchdog_ms * rate / 1000.0 - 1e-9))
+
+
 @dataclass
 class LoopConfig:
     rate: float = 100.0
     mode: str = "lockstep"  # or "realtime"
     duration: float = 10.0  # s of control, ramps excluded; inf: until stopped
     ramp: float = 2.0  # s, in and out
-    lost_after: int = 3  # consecutive missing cycles that make a module lost
+    lost_after: int = 5  # consecutive cycles without usable feedback that make a module lost
     feedback_fraction: float = 0.8  # realtime: feedback deadline as a fraction of the period
     lockstep_timeout: float = 2.0  # s, lockstep: how long a feedback may take at all
+    limits: Limits | None = None  # host-side setpoint and torque limits (None: none)
+    implausible: float = 1.5  # torque beyond this x torque_limit is not believed
 
     def check(self) -> None:
         if self.mode not in ("lockstep", "realtime"):
@@ -69,6 +104,8 @@ class LoopStats:
     cycles: int = 0
     overruns: int = 0  # periods skipped after a cycle ran late
     missing_feedback: int = 0  # module-cycles without fresh feedback
+    implausible: int = 0  # module-cycles whose torque was beyond belief (then missing too)
+    limited: int = 0  # module-cycles whose setpoint the host clamped
     period: list = field(default_factory=list)  # s, start to start (realtime)
     execution: list = field(default_factory=list)  # s, start of cycle to setpoints computed
     lateness: list = field(default_factory=list)  # s, start minus deadline (realtime)
@@ -77,7 +114,8 @@ class LoopStats:
         def pct(xs, q):
             return float(np.percentile(xs, q)) * 1e6 if xs else None
         return {"cycles": self.cycles, "overruns": self.overruns,
-                "missing_feedback": self.missing_feedback,
+                "missing_feedback": self.missing_feedback, "implausible": self.implausible,
+                "limited": self.limited,
                 "execution_us_p50": pct(self.execution, 50), "execution_us_p99": pct(self.execution, 99),
                 "lateness_us_p50": pct(self.lateness, 50), "lateness_us_p99": pct(self.lateness, 99),
                 "period_us_p50": pct(self.period, 50), "period_us_p99": pct(self.period, 99)}
@@ -116,19 +154,54 @@ class ControlLoop:
         c = self.config
         return c.lockstep_timeout if c.mode == "lockstep" else c.feedback_fraction * self.dt
 
-    def _cycle(self, setpoints: np.ndarray):
+    def _limit(self, setpoints: np.ndarray) -> np.ndarray:
+        """Clamp to the position limits and to one cycle's travel at speed_limit."""
+        lim = self.config.limits
+        if lim is None:
+            self._sent = setpoints
+            return setpoints
+        out = np.clip(setpoints, lim.position_min, lim.position_max)
+        if self._sent is not None:
+            step = lim.speed_limit * self.dt
+            out = np.clip(out, self._sent - step, self._sent + step)
+        changed = np.abs(out - setpoints) > 1e-12
+        if changed.any():
+            if not self.stats.limited:
+                self.event("limited", f"setpoints of node(s) {self._nodes(changed)} clamped to "
+                           "the modules' position or speed limits", level="warning")
+            self.stats.limited += int(changed.sum())
+        self._sent = out
+        return out
+
+    def _nodes(self, mask: np.ndarray) -> list[int]:
+        return [self.group.nodes[i] for i in np.flatnonzero(mask)]
+
+    def _cycle(self, setpoints: np.ndarray, limit: bool = True):
+        if limit:
+            setpoints = self._limit(setpoints)
         fb = self.group.cycle(setpoints, timeout=self._timeout())
-        missing = ~fb.fresh
+        usable = fb.fresh
+        lim = self.config.limits
+        if lim is not None:
+            wild = fb.fresh & (np.abs(fb.torque) > self.config.implausible * lim.torque_limit)
+            if wild.any():
+                self.stats.implausible += int(wild.sum())
+                self.event("implausible", f"torque of node(s) {self._nodes(wild)} beyond "
+                           f"{self.config.implausible:g} x torque_limit: not used",
+                           level="warning", nodes=self._nodes(wild))
+                usable = fb.fresh & ~wild
+        self._usable = usable
+        missing = ~usable
         self.stats.missing_feedback += int(missing.sum())
         self._missing_run = np.where(missing, self._missing_run + 1, 0)
-        self._torque = np.where(fb.fresh, fb.torque, self._torque)
+        self._torque = np.where(usable, fb.torque, self._torque)
         return fb
 
     def _tripped(self, fb) -> list[int]:
         """Modules whose fresh feedback says they stopped obeying: fault, e-stop, watchdog,
         or no longer enabled (a module that rebooted comes back DISABLED, and limp)."""
         bad = ((fb.status & TRIPPED) != 0) | ((fb.status & ENABLED) == 0)
-        return [self.group.nodes[i] for i in np.flatnonzero(bad & fb.fresh)]
+        return self._nodes(bad & fb.fresh)
 
     def _lost(self) -> list[int]:
         return [self.group.nodes[i] for i in np.flatnonzero(self._missing_run >= self.config.lost_after)]
@@ -148,9 +221,11 @@ class ControlLoop:
         n = ctl.n_joints
         self._missing_run = np.zeros(n, dtype=int)
         self._torque = np.zeros(n)
+        self._sent = None  # the setpoints last sent, for the host's rate limit
         self.group.enable()
-        first = self._cycle(np.full(n, np.nan))  # where the joints stand
+        first = self._cycle(np.full(n, np.nan), limit=False)  # where the joints stand
         start_pose = np.where(first.fresh, first.position, 0.0)
+        self._sent = start_pose.copy()
         theta_d = ctl.reset(0.0)
         self.event("start", f"{ctl.name} on {n} modules, {c.mode} at {c.rate:g} Hz")
         if self.on_ready:
@@ -173,11 +248,19 @@ class ControlLoop:
             start = time.perf_counter()
             blend = min(1.0, k / ramp_cycles) if ramp_cycles else 1.0
             setpoints = start_pose + blend * (theta_d - start_pose)
+            if not np.isfinite(setpoints).all():
+                bad = self._nodes(~np.isfinite(setpoints))
+                self.event("controller", f"{ctl.name} gave setpoints that are not finite for "
+                           f"node(s) {bad}: safe stop", level="error", nodes=bad)
+                self._safe_stop()
+                return LoopResult(False, f"controller output not finite for {bad}", self.stats,
+                                  self.t)
             fb = self._cycle(setpoints)
+            setpoints = self._sent  # as limited and sent
             lost = self._lost()
             if lost:
-                self.event("lost", f"no feedback from node(s) {lost} for {c.lost_after} cycles: "
-                           "safe stop", level="error", nodes=lost)
+                self.event("lost", f"no usable feedback from node(s) {lost} for {c.lost_after} "
+                           "cycles: safe stop", level="error", nodes=lost)
                 self._safe_stop()
                 return LoopResult(False, f"lost module(s) {lost}", self.stats, self.t)
             tripped = self._tripped(fb)

@@ -6,6 +6,9 @@
     sea bus estop --bus SPEC             latch e-stop on every module
     sea bus clear --bus SPEC --node N    clear faults / e-stop (-> DISABLED)
     sea bus config get|set --bus SPEC --node N REGISTER [VALUE]
+    sea bus set-id --bus SPEC --serial 0x5EA00003 --node 20
+                                         renumber a module, addressed by its serial (DISABLED)
+    sea bus hub --port 54701             a virtual bus for other processes, on 127.0.0.1
 """
 
 from __future__ import annotations
@@ -67,6 +70,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     q.add_argument("register", choices=[r.name for r in REGISTERS])
     q.add_argument("value", nargs="?", type=float)
     q.set_defaults(func=config)
+
+    q = with_bus("set-id", "give the module with a serial number a new node id (only while "
+                 "it is DISABLED)")
+    q.add_argument("--serial", required=True, type=lambda text: int(text, 0),
+                   help="the module's serial number (sea bus scan), e.g. 0x5EA00003")
+    q.add_argument("--node", required=True, type=int, help="its new node id, 1..127")
+    q.add_argument("--force", action="store_true",
+                   help="even when another module already answers at that id")
+    q.set_defaults(func=set_id)
+
+    q = bus_sub.add_parser("hub", help="serve a virtual CAN bus to other processes "
+                           "(python-can-remote's websocket server), on 127.0.0.1")
+    q.add_argument("--port", type=int, default=54701)
+    q.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default 127.0.0.1). Any other exposes the bus, "
+                        "and so the robot, to that network: nothing on it is authenticated")
+    q.add_argument("--channel", default="hub", help="name of the virtual bus behind it")
+    q.set_defaults(func=hub)
 
 
 def _emit(args: argparse.Namespace, data, text: str) -> None:
@@ -231,4 +252,68 @@ def config(args: argparse.Namespace) -> int:
             return 1
     _emit(args, {str(n): v for n, v in values.items()},
           "\n".join(f"node {n}: {args.register} = {v:g}" for n, v in values.items()))
+    return 0
+
+
+def set_id(args: argparse.Namespace) -> int:
+    """Renumber one module, addressed by serial number. Refused when another module already
+    answers at the new id (unless --force) and, by the module itself, unless it is DISABLED."""
+    if not 1 <= args.node <= 127:
+        print(f"sea bus set-id: --node must be 1..127, not {args.node}", file=sys.stderr)
+        return 2
+    with ModuleGroup(args.bus, ALL_NODES) as group:
+        found = group.discover(0.3, full=True).found
+        if args.node in found:
+            try:
+                holder = int(group.read(args.node, "serial_number"))
+            except ConfigError:
+                holder = None
+            if holder == args.serial:
+                _emit(args, {"serial": args.serial, "node": args.node, "previous": args.node},
+                      f"serial {args.serial:#x} is node {args.node} already")
+                return 0
+            if not args.force:
+                who = "a module that does not say its serial" if holder is None else \
+                    f"serial {holder:#x}"
+                print(f"sea bus set-id: node {args.node} is taken by {who}; pick a free id "
+                      "(sea bus scan) or pass --force", file=sys.stderr)
+                return 1
+        try:
+            previous = group.assign_id(args.serial, args.node)
+            held = int(group.read(args.node, "serial_number"))
+        except DriverError as exc:
+            print(f"sea bus set-id: {exc}", file=sys.stderr)
+            return 1
+    if held != args.serial:
+        print(f"sea bus set-id: node {args.node} now reads serial {held:#x}, not "
+              f"{args.serial:#x}: two modules share the id", file=sys.stderr)
+        return 1
+    _emit(args, {"serial": args.serial, "node": args.node, "previous": previous},
+          f"serial {args.serial:#x}: node {previous} -> {args.node}")
+    return 0
+
+
+def hub(args: argparse.Namespace) -> int:
+    """python-can-remote's server on a virtual bus, bound to loopback unless asked."""
+    import logging
+
+    from can_remote.server import RemoteServer
+    logging.getLogger("can_remote").setLevel(logging.WARNING)
+    server = RemoteServer(args.host, args.port, interface="virtual", channel=args.channel)
+    stop = threading.Event()
+
+    def shut(*_):
+        if not stop.is_set():
+            stop.set()
+            threading.Thread(target=server.shutdown, daemon=True).start()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, shut)
+    host, port = server.server_address[:2]
+    print(f"sea bus hub: serving virtual:{args.channel} on ws://{host}:{port}/ "
+          f"(--bus remote:ws://{host}:{port})", flush=True)
+    try:
+        server.serve_forever(poll_interval=0.2)
+    finally:
+        server.server_close()
     return 0

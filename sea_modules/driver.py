@@ -4,6 +4,12 @@ One receiver thread owns `bus.recv()`: every frame goes through `_dispatch`, und
 frame is lost to a race between a control cycle, a configuration transaction and discovery.
 `cycle()` batches all modules (GROUP_POS frames, then SYNC) and waits on a condition until every
 module's FEEDBACK for that cycle is in, or the deadline passes (DESIGN section 3).
+
+A bus whose `send()` returns only once the far side has answered (the in-process simulator,
+`sim.inprocess`) says so with a `frames_answered` count: the frames it has queued for us so
+far. Then a cycle ends as soon as every answer to its SYNC has been read, so feedback that was
+lost costs no wait: a lockstep run with frame loss stays as fast and as deterministic as one
+without.
 """
 
 from __future__ import annotations
@@ -18,7 +24,8 @@ import numpy as np
 
 from .bus import open_bus
 from .protocol import (
-    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, NMT, POS_CMD,
+    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, ID_ASSIGN, ID_RSP, NMT,
+    POS_CMD,
     PROTOCOL_VERSION, SYNC, TELEMETRY, ConfigOp, ConfigStatus, FaultCode, InvalidFrame, Nmt,
     Register, State, register,
 )
@@ -80,7 +87,8 @@ class ModuleGroup:
     """
 
     def __init__(self, bus: can.BusABC | str, nodes: Iterable[int], *,
-                 feedback_timeout: float = 0.01, config_timeout: float = 0.2) -> None:
+                 feedback_timeout: float = 0.01, config_timeout: float = 0.2,
+                 config_retries: int = 2) -> None:
         self.nodes = tuple(int(n) for n in nodes)
         if not self.nodes or len(set(self.nodes)) != len(self.nodes):
             raise ValueError(f"nodes must be distinct and non-empty, got {self.nodes}")
@@ -90,6 +98,14 @@ class ModuleGroup:
         self.bus = open_bus(bus) if isinstance(bus, str) else bus
         self.feedback_timeout = feedback_timeout
         self.config_timeout = config_timeout
+        if config_retries < 0:
+            raise ValueError(f"config_retries must be 0 or more, got {config_retries}")
+        self.config_retries = config_retries  # a lost CONFIG_RSP is asked for again
+        self._synchronous = hasattr(self.bus, "frames_answered")
+        # frames an earlier reader took from a synchronous bus: ours are counted from here
+        self._read_before = getattr(self.bus, "frames_read", 0)
+        self._settle_at: int | None = None  # _reads once all of a SYNC's answers are in
+        self._reads = 0  # frames the receiver has read from the bus
         n = len(self.nodes)
         self._index = {node: i for i, node in enumerate(self.nodes)}
         # GROUP_POS packing: which (group, slot) each module's setpoint goes into
@@ -119,6 +135,7 @@ class ModuleGroup:
         self._heartbeats: dict[int, Heartbeat] = {}
         self._faults: collections.deque[FaultEvent] = collections.deque(maxlen=4096)
         self._config_rsp: dict[tuple[int, int], dict] = {}
+        self._id_rsp: dict[int, dict] = {}  # serial -> ID_RSP values (and the node it came from)
         self._telemetry: dict[int, dict] = collections.defaultdict(dict)
         self._rx_error: BaseException | None = None
         self.last_bus_error: BaseException | None = None
@@ -163,13 +180,18 @@ class ModuleGroup:
                     self._cond.notify_all()
                 return
             if msg is not None:
-                self._dispatch(msg)
+                self._dispatch(msg, read=True)
 
-    def _dispatch(self, msg: can.Message) -> None:
+    def _dispatch(self, msg: can.Message, read: bool = False) -> None:
+        """Act on one frame (`read`: the receiver took it from the bus)."""
         now = time.perf_counter()
         with self._cond:
             c = self._counters
             c.frames_received += 1
+            if read:
+                self._reads += 1
+                if self._settle_at is not None and self._reads >= self._settle_at:
+                    self._cond.notify_all()  # the last answer to this SYNC: done when handled
             if msg.is_error_frame:
                 c.bus_errors += 1
                 return
@@ -205,6 +227,9 @@ class ModuleGroup:
                 self._cond.notify_all()
             elif spec is TELEMETRY:
                 self._telemetry[node].update(values, time=now)
+            elif spec is ID_RSP:
+                self._id_rsp[values["serial"]] = {**values, "node": node}
+                self._cond.notify_all()
             if node not in self._index:
                 c.unexpected_frames += 1
 
@@ -312,12 +337,17 @@ class ModuleGroup:
             self._send(SYNC.frame_id(), bytes([self._wire_cycle]), strict=False)
             deadline = t_sync + wait
             with self._cond:
+                if self._synchronous:
+                    self._settle_at = self.bus.frames_answered - self._read_before
                 while self._fb_count < self.n and self._rx_error is None:
+                    if self._settle_at is not None and self._reads >= self._settle_at:
+                        break  # every answer is in: what is missing will not come
                     remaining = deadline - time.perf_counter()
                     if remaining <= 0:
                         break
                     self._cond.wait(remaining)
                 self._collecting = False
+                self._settle_at = None
                 got = self._fb_got.copy()
                 raw = bytes(self._fb_raw)
                 last = self._fb_last_time if self._fb_count == self.n else time.perf_counter()
@@ -469,7 +499,9 @@ class ModuleGroup:
     # ------------------------------------------------------------------ configuration
     def _transact(self, requests: list[tuple[int, ConfigOp, Register, float]],
                   timeout: float | None) -> list[dict]:
-        """Send CONFIG_REQs (at most one per node and register) and wait for every answer."""
+        """Send CONFIG_REQs (at most one per node and register) and wait for every answer.
+        Requests still unanswered at the timeout are sent again, `config_retries` times (reads
+        and writes of a value are idempotent, so a lost answer is safe to ask for again)."""
         self._check_alive()
         keys = [(node, reg.address) for node, _, reg, _ in requests]
         if len(set(keys)) != len(keys):
@@ -477,21 +509,30 @@ class ModuleGroup:
         with self._lock:
             for k in keys:
                 self._config_rsp.pop(k, None)
-        self._send_frames([(CONFIG_REQ.frame_id(node),
-                            CONFIG_REQ.encode(op=int(op), register=reg.address,
-                                              **{reg.name: value}))
-                           for node, op, reg, value in requests])
-        deadline = time.perf_counter() + (self.config_timeout if timeout is None else timeout)
-        with self._cond:
-            while not all(k in self._config_rsp for k in keys):
-                remaining = deadline - time.perf_counter()
-                if remaining <= 0 or self._rx_error is not None:
-                    node, _, reg, _ = next(r for r, k in zip(requests, keys)
-                                           if k not in self._config_rsp)
-                    raise ConfigError(node, reg, "no CONFIG_RSP within "
-                                      f"{self.config_timeout if timeout is None else timeout} s")
-                self._cond.wait(remaining)
-            return [self._config_rsp.pop(k) for k in keys]
+        wait = self.config_timeout if timeout is None else timeout
+        pending = list(zip(requests, keys))
+        for attempt in range(self.config_retries + 1):
+            if attempt:
+                with self._lock:
+                    self._counters.config_retries += len(pending)
+            self._send_frames([(CONFIG_REQ.frame_id(node),
+                                CONFIG_REQ.encode(op=int(op), register=reg.address,
+                                                  **{reg.name: value}))
+                               for (node, op, reg, value), _ in pending])
+            deadline = time.perf_counter() + wait
+            with self._cond:
+                while True:
+                    pending = [(r, k) for r, k in pending if k not in self._config_rsp]
+                    remaining = deadline - time.perf_counter()
+                    if not pending or remaining <= 0 or self._rx_error is not None:
+                        break
+                    self._cond.wait(remaining)
+                if not pending:
+                    return [self._config_rsp.pop(k) for k in keys]
+            self._check_alive()
+        (node, _, reg, _), _ = pending[0]
+        raise ConfigError(node, reg, f"no CONFIG_RSP within {wait} s, "
+                          f"{self.config_retries + 1} attempt(s)")
 
     @staticmethod
     def _check_rsp(node: int, reg: Register, rsp: dict, what: str) -> float:
@@ -548,6 +589,36 @@ class ModuleGroup:
                     raise ConfigError(node, reg, f"wrote {v:g}, read back {held:g}")
                 result[node][reg.name] = held
         return result
+
+    def assign_id(self, serial: int, node: int, *, timeout: float | None = None) -> int:
+        """Give the module with serial number `serial` the node id `node` (ID_ASSIGN); returns
+        its previous id. Modules accept it only while DISABLED; ConfigError-like DriverError
+        otherwise, or when no module answers. The module need not be in this group: addressed
+        by serial, it can be renumbered even when two modules share an id. Checking that
+        `node` is free is the caller's business (`sea bus set-id` does it)."""
+        if not 0 <= serial <= 0xFFFFFFFF or not 1 <= node <= 127:
+            raise ValueError(f"serial must be a u32 and node 1..127, got {serial:#x}, {node}")
+        self._check_alive()
+        with self._lock:
+            self._id_rsp.pop(serial, None)
+        self._send(ID_ASSIGN.frame_id(), ID_ASSIGN.encode(serial=serial, node=node))
+        wait = self.config_timeout if timeout is None else timeout
+        deadline = time.perf_counter() + wait
+        with self._cond:
+            while serial not in self._id_rsp:
+                remaining = deadline - time.perf_counter()
+                if remaining <= 0 or self._rx_error is not None:
+                    raise DriverError(f"no module with serial {serial:#x} answered ID_ASSIGN "
+                                      f"within {wait} s")
+                self._cond.wait(remaining)
+            rsp = self._id_rsp.pop(serial)
+        status = ConfigStatus(rsp["status"])
+        if status != ConfigStatus.OK:
+            raise DriverError(f"module {serial:#x} (node {rsp['previous']}) refused the new id "
+                              f"{node}: {status.name} (it must be DISABLED)")
+        if rsp["node"] != node:
+            raise DriverError(f"module {serial:#x} answered from node {rsp['node']}, not {node}")
+        return rsp["previous"]
 
     # ------------------------------------------------------------------ what else was heard
     def faults(self, *, clear: bool = True) -> list[FaultEvent]:

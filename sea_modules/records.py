@@ -96,6 +96,7 @@ class Counters:
     duplicate_feedback: int = 0
     unexpected_frames: int = 0  # from nodes outside the group
     foreign_host_frames: int = 0  # host-to-module frames sent by someone else
+    config_retries: int = 0  # CONFIG_REQs sent again after their answer did not come
     missing_feedback: np.ndarray = field(default=None)  # per module, total
     consecutive_missing: np.ndarray = field(default=None)  # per module, current run
 

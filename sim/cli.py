@@ -36,9 +36,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="push planar link LINK (0 = head .. 9) with force (FX, FY) N from START to "
                         "END s of simulated time, in world axes (or the link's own with :link); "
                         "repeatable")
-    p.add_argument("--fault", action="append", default=[], metavar="KIND:NODES[:RATE][@START[-END]]",
-                   help="inject a fault (sim/faults.py): drop, duplicate, corrupt, silent, reboot; "
-                        "e.g. drop:3:0.1@2-5, reboot:7@4; repeatable")
+    p.add_argument("--fault", action="append", default=[],
+                   metavar="KIND:NODES[:VALUE][@START[-END]]",
+                   help="inject a fault (sim/faults.py, docs/safety.md): drop, duplicate, corrupt, "
+                        "nosync (VALUE a probability), delay, latesync (VALUE in s), spike "
+                        "(VALUE in N m), silent, busoff, stuck, reboot; e.g. drop:3:0.1@2-5, "
+                        "reboot:7@4, delay:2:0.015@1-2; repeatable")
     p.add_argument("--fault-seed", type=int, default=0, help="seed of the faults' randomness")
     p.add_argument("--snapshot", metavar="PNG", help="save a picture of the world on exit")
     p.add_argument("--record", metavar="GIF_OR_PNG",
@@ -118,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         sim.stop()
     summary = {"robot": args.robot, "bus": args.bus, "mode": args.mode,
-               "simulated_time": sim.backend.time, "syncs": sim.firmware.syncs,
+               "simulated_time": sim.backend.time, "syncs": int(sim.firmware.syncs.max()),
                "frames_sent": sim.frames_sent, "send_errors": sim.send_errors,
                "frames_invalid": sim.firmware.frames_invalid.tolist()}
     if sim.faults is not None:
@@ -140,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary), flush=True)
     else:
-        print(f"sea sim: stopped after {sim.firmware.syncs} SYNCs, "
+        print(f"sea sim: stopped after {int(sim.firmware.syncs.max())} SYNCs, "
               f"{sim.backend.time:.2f} s simulated, {sim.frames_sent} frames sent", flush=True)
     return 0
 

@@ -16,7 +16,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from sea_modules.protocol import (
-    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, NMT, POS_CMD,
+    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, ID_ASSIGN, ID_RSP, NMT,
+    POS_CMD,
     PROTOCOL_VERSION, REGISTERS, SYNC, TELEMETRY, ConfigOp, ConfigStatus, FaultCode,
     InvalidFrame, Nmt, SafeMode, State, Status, TelemetryPage, classify,
 )
@@ -26,6 +27,9 @@ from .backend import LIMP, POSITION, PhysicsBackend, Sensors
 
 Send = Callable[[int, bytes], None]
 OVER_TEMPERATURE_C = 80.0
+# rad the motor may turn while the output encoder's reading stays exactly the same: more, and
+# the output encoder is stuck (through the spring, a moving motor always moves the output)
+ENCODER_SLIP = 0.05
 _FB_FIELDS = {f.name: f for f in FEEDBACK.fields}
 
 
@@ -33,7 +37,7 @@ class ModuleFirmware:
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
     def __init__(self, nodes: Sequence[int], backend: PhysicsBackend, send: Send,
-                 serial_base: int = 0x5EA00000) -> None:
+                 serial_base: int = 0x5EA00000, faults=None) -> None:
         self.nodes = np.asarray(nodes, dtype=int)
         if len(self.nodes) != backend.n:
             raise ValueError(f"{len(self.nodes)} nodes for a backend of {backend.n} joints")
@@ -48,6 +52,12 @@ class ModuleFirmware:
         self.frames_received = np.zeros(self.n, dtype=np.int64)
         self.watchdog_trips = np.zeros(self.n, dtype=np.int64)
         self.commands_refused = np.zeros(self.n, dtype=np.int64)
+        self.faults = faults  # sim.faults.FaultInjector: falsifies the encoders
+        if faults is not None:
+            faults.bind(self.nodes, self.config["spring_k"])
+        first = backend.sense()
+        self._enc_output = first.output_angle.copy()  # stuck-encoder supervision
+        self._enc_motor = first.motor_angle.copy()
 
     # ------------------------------------------------------------------ power-on and reset
     def _power_on(self, mask: np.ndarray, now: float) -> None:
@@ -64,8 +74,8 @@ class ModuleFirmware:
             self.hold = np.zeros(self.n)
             self.limited = np.zeros(self.n, dtype=bool)
             self.boot_time = np.zeros(self.n)
-            self.cycle = 0
-            self.syncs = 0
+            self.cycle = np.zeros(self.n, dtype=int)  # last SYNC cycle each module heard
+            self.syncs = np.zeros(self.n, dtype=int)
         for r in REGISTERS:
             self.config[r.name][mask] = float(r.default)
         self.config["serial_number"][:] = self.serial
@@ -98,7 +108,7 @@ class ModuleFirmware:
     def _fault_frame(self, i: int, code: FaultCode, detail: int) -> None:
         self.send(FAULT.frame_id(int(self.nodes[i])),
                   FAULT.encode(code=int(code), detail=int(detail) & 0xFFFFFFFF,
-                               cycle=self.cycle, state=int(self.state[i])))
+                               cycle=int(self.cycle[i]), state=int(self.state[i])))
 
     def _set_state(self, mask: np.ndarray, state: State, now: float, wall: float) -> None:
         """Move the masked modules to `state`, update their servos, announce the change."""
@@ -107,12 +117,12 @@ class ModuleFirmware:
             return
         self.state[changed] = int(state)
         if state == State.ENABLED:  # hold where the motor is: enabling never moves the joint
-            motor = self.backend.sense().motor_angle
+            motor = self.sense().motor_angle
             self.setpoint[changed] = motor[changed]
             self.velocity_ff[changed] = self.torque_ff[changed] = 0.0
             self.last_setpoint[changed] = now
         if state == State.SAFE:
-            self.hold[changed] = self.backend.sense().motor_angle[changed]
+            self.hold[changed] = self.sense().motor_angle[changed]
         if state != State.SAFE:
             self.safe_watchdog[changed] = False
         if state in (State.DISABLED, State.ENABLED):
@@ -137,43 +147,48 @@ class ModuleFirmware:
 
     # ------------------------------------------------------------------ incoming frames
     def handle(self, arbitration_id: int, data: bytes, now: float, wall: float,
-               extended: bool = False) -> bool:
-        """Act on one received frame. Returns True for a SYNC (the caller may step physics)."""
+               extended: bool = False, hear: np.ndarray | None = None) -> bool:
+        """Act on one received frame; `hear` masks the modules that receive it (None: all, as
+        on a healthy bus). Returns True for a well-formed SYNC (the caller may step physics),
+        whoever heard it."""
         if extended:
             return False  # not protocol v1 traffic: another device's
         hit = classify(arbitration_id)
         if hit is None:
             i = self.col.get(arbitration_id & 0x7F)
-            if i is not None:
+            if i is not None and (hear is None or hear[i]):
                 self.frames_invalid[i] += 1  # unknown function addressed to this module
             return False
         spec, address = hit
         if spec.sender == "module":
             return False  # another module's frame
         if spec is SYNC:
-            return self._on_sync(data, now, wall)
+            return self._on_sync(data, now, wall, hear)
         if spec is GROUP_POS:
-            self._on_group(address, data, now)
+            self._on_group(address, data, now, hear)
         elif spec is NMT:
-            self._on_nmt(data, now, wall)
+            self._on_nmt(data, now, wall, hear)
+        elif spec is ID_ASSIGN:
+            self._on_id_assign(data, now, hear)
         else:
             i = self.col.get(address)
-            if i is None:
-                return False  # for a module that is not ours
+            if i is None or (hear is not None and not hear[i]):
+                return False  # for a module that is not ours, or one that did not hear it
             if spec is POS_CMD:
                 self._on_pos_cmd(i, data, now)
             elif spec is CONFIG_REQ:
                 self._on_config(i, data)
         return False
 
-    def _on_nmt(self, data: bytes, now: float, wall: float) -> None:
+    def _on_nmt(self, data: bytes, now: float, wall: float, hear: np.ndarray | None) -> None:
+        heard = np.ones(self.n, dtype=bool) if hear is None else hear
         try:
             v = NMT.decode(data)
         except InvalidFrame:
             target = data[1] if len(data) == 2 else 0
-            self._count_invalid(self._targets(target))
+            self._count_invalid(self._targets(target) & heard)
             return
-        mask = self._targets(v["node"])
+        mask = self._targets(v["node"]) & heard
         if not mask.any():
             return
         self.frames_received[mask] += 1
@@ -201,6 +216,33 @@ class ModuleFirmware:
             if (mask & ~estopped).any():
                 self._reboot(mask & ~estopped, now, wall)
 
+    def _on_id_assign(self, data: bytes, now: float, hear: np.ndarray | None) -> None:
+        """A new node id for the module with this serial number, only while DISABLED. The id
+        is kept across reboots (a real module stores it in flash). Answered with ID_RSP from
+        the id the module has afterwards, then a heartbeat from it."""
+        try:
+            v = ID_ASSIGN.decode(data)
+        except InvalidFrame:
+            return  # addressed by serial: no module can tell it was meant for it
+        hits = np.flatnonzero((self.serial == v["serial"])
+                              & (np.ones(self.n, dtype=bool) if hear is None else hear))
+        for i in hits:
+            i = int(i)
+            self.frames_received[i] += 1
+            previous = int(self.nodes[i])
+            status = ConfigStatus.OK
+            if self.state[i] != int(State.DISABLED):
+                status = ConfigStatus.WRONG_STATE
+                self.commands_refused[i] += 1
+            else:
+                self.nodes[i] = v["node"]
+                self.col = {int(node): k for k, node in enumerate(self.nodes)}
+            self.send(ID_RSP.frame_id(int(self.nodes[i])),
+                      ID_RSP.encode(status=int(status), serial=int(self.serial[i]),
+                                    previous=previous))
+            if status == ConfigStatus.OK:
+                self._heartbeat(i, now)
+
     def _targets(self, node: int) -> np.ndarray:
         return np.ones(self.n, dtype=bool) if node == 0 else (self.nodes == node)
 
@@ -210,9 +252,10 @@ class ModuleFirmware:
     def _count_invalid(self, mask: np.ndarray) -> None:
         self.frames_invalid[mask] += 1
 
-    def _on_group(self, group: int, data: bytes, now: float) -> None:
+    def _on_group(self, group: int, data: bytes, now: float, hear: np.ndarray | None) -> None:
         slots = [self.col.get(4 * group + k + 1) for k in range(4)]
-        mine = [(k, i) for k, i in enumerate(slots) if i is not None]
+        mine = [(k, i) for k, i in enumerate(slots)
+                if i is not None and (hear is None or hear[i])]
         if not mine:
             return
         try:
@@ -284,25 +327,38 @@ class ModuleFirmware:
         self.send(fid, payload)
 
     # ------------------------------------------------------------------ SYNC
-    def _on_sync(self, data: bytes, now: float, wall: float) -> bool:
-        if len(data) != SYNC.length:
-            self._count_invalid(np.ones(self.n, dtype=bool))
-            return False
-        self.frames_received += 1
-        self.cycle = data[0]
-        self.syncs += 1
+    def sense(self) -> Sensors:
+        """The sensors as the module's encoders read them (a fault may falsify them)."""
         sensors = self.backend.sense()
-        if self.check(now, wall, sensors):
-            sensors = self.backend.sense()  # a trip has just changed the servo
-        self._send_feedback(sensors)
-        self._send_telemetry(sensors)
-        self.fresh_setpoint[:] = False
-        self._apply()  # then apply the latched setpoint
+        return sensors if self.faults is None else self.faults.sense(sensors)
+
+    def _on_sync(self, data: bytes, now: float, wall: float,
+                 hear: np.ndarray | None = None) -> bool:
+        heard = np.ones(self.n, dtype=bool) if hear is None else hear
+        if len(data) != SYNC.length:
+            self._count_invalid(heard)
+            return False
+        self.sync(heard, data, now, wall)
         return True
 
+    def sync(self, heard: np.ndarray, data: bytes, now: float, wall: float) -> None:
+        """The modules in `heard` act on SYNC(data): supervise, sample, answer FEEDBACK and
+        TELEMETRY, then apply their latched setpoints. Also the way in for a late SYNC."""
+        self.frames_received[heard] += 1
+        self.cycle[heard] = data[0]
+        self.syncs[heard] += 1
+        sensors = self.sense()
+        if self.check(now, wall, sensors):
+            sensors = self.sense()  # a trip has just changed the servo
+        self._send_feedback(sensors, heard)
+        self._send_telemetry(sensors, heard)
+        self.fresh_setpoint[heard] = False
+        self._apply()  # then apply the latched setpoint
+
     def check(self, now: float, wall: float, sensors: Sensors | None = None) -> bool:
-        """Watchdog and over-temperature supervision (at every SYNC, and from `tick`).
+        """Watchdog, encoder and over-temperature supervision (at every SYNC, and from `tick`).
         Returns True if a module changed state."""
+        sensors = sensors or self.sense()
         enabled = self.state == int(State.ENABLED)
         idle = now - self.last_setpoint
         expired = enabled & (idle * 1000.0 > self.config["watchdog_ms"] + 1e-9)
@@ -313,15 +369,48 @@ class ModuleFirmware:
             self.fault[expired] = int(FaultCode.WATCHDOG)
             for i in np.flatnonzero(expired):
                 self._fault_frame(i, FaultCode.WATCHDOG, int(idle[i] * 1000))
-        temperature = (sensors or self.backend.sense()).motor_temperature
+        stuck = self._stuck_encoders(sensors)
+        if stuck.any():
+            self._trip(stuck, FaultCode.ENCODER, now, wall,
+                       np.abs(sensors.motor_angle - self._enc_motor) * 1e6)
+        temperature = sensors.motor_temperature
         hot = (temperature > OVER_TEMPERATURE_C) & (self.state != int(State.FAULT)) \
             & (self.state != int(State.ESTOP))
         if hot.any():
-            self._set_state(hot, State.FAULT, now, wall)
-            self.fault[hot] = int(FaultCode.OVER_TEMPERATURE)
-            for i in np.flatnonzero(hot):
-                self._fault_frame(i, FaultCode.OVER_TEMPERATURE, int(temperature[i] * 100))
-        return bool(expired.any() or hot.any())
+            self._trip(hot, FaultCode.OVER_TEMPERATURE, now, wall, temperature * 100)
+        return bool(expired.any() or stuck.any() or hot.any())
+
+    def _trip(self, mask: np.ndarray, code: FaultCode, now: float, wall: float,
+              detail: np.ndarray) -> None:
+        """FAULT (limp) with `code`, and a FAULT frame from each module."""
+        self._set_state(mask, State.FAULT, now, wall)
+        self.fault[mask] = int(code)
+        for i in np.flatnonzero(mask):
+            self._fault_frame(i, code, int(detail[i]))
+
+    def _stuck_encoders(self, sensors: Sensors) -> np.ndarray:
+        """Modules driving their motor whose output reading has not changed by a single bit
+        while the motor turned more than ENCODER_SLIP."""
+        moved = sensors.output_angle != self._enc_output
+        self._enc_output = sensors.output_angle.copy()
+        self._enc_motor[moved] = sensors.motor_angle[moved]
+        driving = np.isin(self.state, [int(State.ENABLED), int(State.SAFE)])
+        stuck = driving & ~moved & (np.abs(sensors.motor_angle - self._enc_motor) > ENCODER_SLIP)
+        return stuck
+
+    def bus_off(self, mask: np.ndarray, going_off: bool, seconds: float, now: float,
+                wall: float) -> None:
+        """The CAN controller of the masked modules goes bus-off (`going_off`) or is back on
+        the bus after `seconds`. A module off the bus cannot be commanded, so it goes FAULT
+        (BUS_OFF, limp) at once; back on, it tells the host with a FAULT frame and a heartbeat,
+        and stays FAULT until cleared."""
+        if going_off:
+            self._trip(mask & (self.state != int(State.ESTOP)), FaultCode.BUS_OFF, now, wall,
+                       np.zeros(self.n))
+            return
+        for i in np.flatnonzero(mask):
+            self._fault_frame(i, FaultCode.BUS_OFF, int(seconds * 1000))
+            self._heartbeat(i, now)
 
     def status_bits(self, sensors) -> np.ndarray:
         st = self.state
@@ -334,7 +423,7 @@ class ModuleFirmware:
         bits |= np.where(~self.fresh_setpoint, int(Status.STALE), 0)
         return bits
 
-    def _send_feedback(self, sensors) -> None:
+    def _send_feedback(self, sensors, heard: np.ndarray) -> None:
         deflection = sensors.motor_angle - sensors.output_angle
         rec = np.empty(self.n, dtype=FEEDBACK.dtype)
         rec["position"] = _FB_FIELDS["position"].to_raw_array(sensors.output_angle)
@@ -344,16 +433,16 @@ class ModuleFirmware:
         rec["cycle"] = self.cycle
         payload = rec.tobytes()
         base = FEEDBACK.base_id
-        for i, node in enumerate(self.nodes.tolist()):
-            self.send(base | node, payload[8 * i:8 * i + 8])
+        for i in np.flatnonzero(heard).tolist():
+            self.send(base | int(self.nodes[i]), payload[8 * i:8 * i + 8])
 
-    def _send_telemetry(self, sensors) -> None:
+    def _send_telemetry(self, sensors, heard: np.ndarray) -> None:
         div = self.config["telemetry_divider"]
         if not div.any():
             return
-        due = (div > 0) & (self.syncs % np.maximum(div, 1) == 0)
+        due = heard & (div > 0) & (self.syncs % np.maximum(div, 1) == 0)
         for i in np.flatnonzero(due):
-            page = TelemetryPage(int(self.syncs // div[i]) % len(TelemetryPage))
+            page = TelemetryPage(int(self.syncs[i] // div[i]) % len(TelemetryPage))
             values = {
                 TelemetryPage.VELOCITY: dict(output_velocity=sensors.output_velocity[i],
                                              motor_velocity=sensors.motor_velocity[i]),
@@ -363,7 +452,7 @@ class ModuleFirmware:
                 TelemetryPage.POWER: dict(voltage=sensors.voltage[i], current=sensors.current[i]),
             }[page]
             self.send(TELEMETRY.frame_id(int(self.nodes[i])),
-                      TELEMETRY.encode(page=int(page), cycle=self.cycle, **values))
+                      TELEMETRY.encode(page=int(page), cycle=int(self.cycle[i]), **values))
 
     # ------------------------------------------------------------------ time
     def tick(self, now: float, wall: float, supervise: bool = False) -> None:

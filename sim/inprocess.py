@@ -7,6 +7,10 @@ acts on it at once: a SYNC advances the physics by one control period, as in loc
 modules' answers wait in the host end's queue for the driver's receiver. In a realtime loop the
 physics is therefore paced by the loop's own deadlines, one period per SYNC. `taps` are
 callables that see every frame in both directions, which is how the daemon logs raw frames.
+
+`frames_answered` and `frames_read` count the frames queued for the host and handed to its
+reader: since `send()` returns only after the modules have acted, the driver knows when every
+answer to a SYNC is in (sea_modules.driver), and lost feedback costs it no wait.
 """
 
 from __future__ import annotations
@@ -25,6 +29,8 @@ class HostEnd(can.BusABC):
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self.taps: list[Callable[[can.Message], None]] = []
         self.modules = None  # set by pair(): anything with deliver(msg) and idle()
+        self.frames_answered = 0  # frames the modules have queued for the host
+        self.frames_read = 0  # frames recv() has handed out
         self._lock = threading.Lock()
         self.channel_info = f"in-process simulated modules ({channel})"
         super().__init__(channel=channel, **kwargs)
@@ -41,7 +47,9 @@ class HostEnd(can.BusABC):
         end = None if timeout is None else time.perf_counter() + timeout
         while True:
             try:
-                return self._queue.get_nowait(), False
+                msg = self._queue.get_nowait()
+                self.frames_read += 1
+                return msg, False
             except queue.Empty:
                 pass
             with self._lock:
@@ -50,7 +58,9 @@ class HostEnd(can.BusABC):
             if left <= 0:
                 return None, False
             try:
-                return self._queue.get(timeout=left), False
+                msg = self._queue.get(timeout=left)
+                self.frames_read += 1
+                return msg, False
             except queue.Empty:
                 continue
 
@@ -58,6 +68,7 @@ class HostEnd(can.BusABC):
         """A frame from the modules."""
         for tap in self.taps:
             tap(msg)
+        self.frames_answered += 1
         self._queue.put(msg)
 
 

@@ -44,7 +44,8 @@ class SimulatedModules:
         # faults (sim.faults) sit between the firmware and the bus
         self.faults = FaultInjector(faults, self._send, seed=fault_seed) if faults else None
         self.firmware = ModuleFirmware(nodes, self.backend,
-                                       self.faults.send if self.faults else self._send)
+                                       self.faults.send if self.faults else self._send,
+                                       faults=self.faults)
         self.frames_sent = 0
         self.send_errors = 0
         self._stop = threading.Event()
@@ -89,8 +90,7 @@ class SimulatedModules:
             msg = self.bus.recv(timeout=max(0.0, horizon - time.perf_counter()))
             wall = time.perf_counter()
             if msg is not None and not msg.is_error_frame and not msg.is_remote_frame:
-                synced = fw.handle(msg.arbitration_id, bytes(msg.data), self.module_time(), wall,
-                                   extended=msg.is_extended_id or msg.is_fd)
+                synced = self._handle(msg, self.module_time(), wall)
                 if synced and not realtime:
                     self.backend.step(self.period)
             fw.tick(self.module_time(), wall, supervise=realtime)
@@ -107,13 +107,18 @@ class SimulatedModules:
         physics by one control period, whatever the mode, since the sender paces the run."""
         if msg.is_error_frame or msg.is_remote_frame:
             return
-        fw = self.firmware
         wall = time.perf_counter()
-        if fw.handle(msg.arbitration_id, bytes(msg.data), self.backend.time, wall,
-                     extended=msg.is_extended_id or msg.is_fd):
+        if self._handle(msg, self.backend.time, wall):
             self.backend.step(self.period)
-        fw.tick(self.backend.time, wall)
+        self.firmware.tick(self.backend.time, wall)
         self._fault_tick(wall)
+
+    def _handle(self, msg: can.Message, now: float, wall: float) -> bool:
+        """One received frame to the firmware, heard by the modules the faults let hear it."""
+        data = bytes(msg.data)
+        hear = None if self.faults is None else self.faults.hearing(msg.arbitration_id, data)
+        return self.firmware.handle(msg.arbitration_id, data, now, wall,
+                                    extended=msg.is_extended_id or msg.is_fd, hear=hear)
 
     def idle(self) -> None:
         """Let the modules' clocks run while no frame arrives (in-process bus)."""
@@ -124,7 +129,9 @@ class SimulatedModules:
     def _fault_tick(self, wall: float) -> None:
         if self.faults is not None:
             fw, now = self.firmware, self.module_time()
-            self.faults.tick(now, lambda mask: fw._reboot(mask, now, wall), fw.nodes)
+            self.faults.tick(now, reboot=lambda mask: fw._reboot(mask, now, wall),
+                             bus_off=lambda mask, off, secs: fw.bus_off(mask, off, secs, now, wall),
+                             late_sync=lambda mask, data: fw.sync(mask, data, now, wall))
 
     def _run_guarded(self) -> None:
         try:

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sea_modules.protocol import (
-    FEEDBACK, FRAMES, GROUP_POS, NMT, POS_CMD, SYNC, InvalidFrame, classify, dbc,
+    FEEDBACK, FRAMES, GROUP_POS, ID_RSP, NMT, POS_CMD, SYNC, InvalidFrame, classify, dbc,
 )
 from sea_modules.protocol.layout import Field
 
@@ -142,7 +142,9 @@ def test_frame_ids_follow_design_section_2():
     assert classify(0x701)[0].name == "HEARTBEAT" and classify(0x300) is None
     with pytest.raises(ValueError):
         FEEDBACK.frame_id(0)
-    assert all(spec.length == 8 for spec in FRAMES if spec not in (NMT, SYNC))
+    assert classify(0x780)[0].name == "ID_ASSIGN" and classify(0x783) == (ID_RSP, 3)
+    short = {"NMT": 2, "SYNC": 1, "ID_ASSIGN": 5, "ID_RSP": 6}
+    assert all(spec.length == short.get(spec.name, 8) for spec in FRAMES)
 
 
 def test_keep_and_saturation_on_the_wire():

@@ -33,12 +33,13 @@ import can
 import numpy as np
 
 from controller.interface import Controller
-from controller.loop import ControlLoop, LoopConfig, LoopResult
+from controller.loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
 from controller.notify import Notifier
 from controller.registry import available, build, from_table, parse_toml
 from sea_modules import ModuleGroup
 from sea_modules.bus import open_bus
-from sea_modules.driver import DriverError
+from sea_modules.driver import DriverError, StateError
+from sea_modules.protocol import State
 from sea_modules.protocol.registers import register as find_register
 
 from sim.mujoco_worlds import is_3d as _is_3d
@@ -71,14 +72,22 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="with --sim: run the simulator and the loop on the wall clock")
     clock.add_argument("--lockstep", action="store_true",
                        help="with --bus: the modules are a lockstep simulator (wait for feedback)")
-    p.add_argument("--lost-after", type=int, default=3,
-                   help="cycles of missing feedback that make a module lost")
+    p.add_argument("--lost-after", type=int, default=None,
+                   help="cycles without usable feedback that make a module lost (default: as "
+                        "long as the modules' watchdog, at least 3: 5 at 100 Hz)")
     p.add_argument("--watchdog-ms", type=float, default=None,
                    help="the modules' watchdog (default: 50 ms or 5 periods, the longer)")
     p.add_argument("--set", action="append", default=[], metavar="REGISTER=VALUE",
                    help="write a register on every module before enabling (repeatable; "
                         "over the controller TOML's [registers] table)")
-    p.add_argument("--log", metavar="FILE.mcap", help="write an MCAP log")
+    p.add_argument("--fault", action="append", default=[],
+                   metavar="KIND:NODES[:VALUE][@START[-END]]",
+                   help="with --sim: inject a fault in the embedded modules, as `sea sim --fault` "
+                        "(docs/safety.md); repeatable")
+    p.add_argument("--fault-seed", type=int, default=0, help="seed of the faults' randomness")
+    p.add_argument("--log", metavar="FILE.mcap",
+                   help="write an MCAP log; {time} in the name becomes the UTC start time, so "
+                        "a restarted daemon does not overwrite the last run's log")
     p.add_argument("--no-can-log", action="store_true", help="leave raw frames out of the log")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
@@ -186,7 +195,7 @@ class Session:
     ramp: float = 2.0
     realtime: bool = False
     lockstep: bool = False  # with bus: the far side is a lockstep simulator
-    lost_after: int = 3
+    lost_after: int | None = None  # None: controller.loop.default_lost_after
     registers: dict = field(default_factory=dict)  # written before enabling (watchdog included)
     log: str | None = None
     can_log: bool = True
@@ -196,6 +205,10 @@ class Session:
     world_options: dict = field(default_factory=dict)  # to the planar backend: ground_friction,
     #   initial_joints, ...
     faults: list = field(default_factory=list)  # sim.faults.Fault, in the embedded modules
+    fault_seed: int = 0
+    # an embedded simulator that outlives the session, as (host end, SimulatedModules) from
+    # sim.inprocess.pair: a host restart against the same modules (bench/soak.py)
+    modules: tuple | None = None
 
     @property
     def mode(self) -> str:
@@ -203,19 +216,25 @@ class Session:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.rate > 0 or not args.duration > 0 or args.ramp < 0 or args.lost_after < 1:
+    if not args.rate > 0 or not args.duration > 0 or args.ramp < 0 or (
+            args.lost_after is not None and args.lost_after < 1):
         raise ValueError("--rate and --duration must be positive, --ramp non-negative, "
                          "--lost-after at least 1")
-    if args.realtime and not args.sim:
-        raise ValueError("--realtime is for the embedded simulator (--sim)")
+    if (args.realtime or args.fault) and not args.sim:
+        raise ValueError("--realtime and --fault are for the embedded simulator (--sim)")
+    from sim.faults import parse_fault
+    faults = [parse_fault(text) for text in args.fault]
     controller, file_registers = load_controller(args.controller, args.robot)
+    if args.log:
+        args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
     watchdog = args.watchdog_ms or default_watchdog_ms(args.rate)
     session = Session(controller, args.robot, sim=args.sim, bus=args.bus, rate=args.rate,
                       duration=args.duration, ramp=args.ramp, realtime=args.realtime,
                       lockstep=args.lockstep, lost_after=args.lost_after,
                       registers=module_registers(file_registers, args.set,
                                                  controller.n_joints, watchdog),
-                      log=args.log, can_log=not args.no_can_log)
+                      log=args.log, can_log=not args.no_can_log, faults=faults,
+                      fault_seed=args.fault_seed)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -236,7 +255,10 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
         s.registers = {"watchdog_ms": default_watchdog_ms(s.rate)}
     sim = backend = None
     bus_spec = s.bus
-    if s.sim:
+    if s.modules is not None:
+        bus_spec, sim = s.modules
+        backend = sim.backend if hasattr(sim.backend, "world") else None
+    elif s.sim:
         from sim.inprocess import pair
         from sim.robots import ROBOTS, world_backend
         from sim.server import SimulatedModules
@@ -259,7 +281,8 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
         # period of physics per SYNC, paced by the loop's deadlines when --realtime
         bus_spec, sim = pair(lambda end: SimulatedModules(end, spec, backend=backend,
                                                           rate=s.rate, mode="lockstep",
-                                                          faults=s.faults))
+                                                          faults=s.faults,
+                                                          fault_seed=s.fault_seed))
     lockstep = s.mode == "lockstep"
     if not lockstep:
         # A thread waiting for the GIL asks its holder to drop it after the switch interval,
@@ -291,20 +314,27 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
                     notifier = can.Notifier(listener, [capture])
             try:
                 group.discover(strict=True)
+                _check_ready(group)
                 group.configure(s.registers)
-            except DriverError as exc:  # missing modules, or a register a module refused
+                limits = Limits.read(group)
+            except DriverError as exc:  # missing modules, modules not DISABLED (an e-stop
+                #   latched, a fault), or a register a module refused
                 print(f"sea control: {exc}", file=sys.stderr)
                 if log:
                     log.write("/events", 0.0, {"level": "error", "kind": "setup",
                                                "text": str(exc)})
-                return {"exit": 1, "ok": False, "reason": f"setup: {exc}", "log": s.log}
+                return {"exit": 1, "ok": False, "reason": f"setup: {exc}", "log": s.log,
+                        "driver": _driver_counts(group.counters())}
+            lost_after = s.lost_after or default_lost_after(
+                s.rate, float(s.registers.get("watchdog_ms", default_watchdog_ms(s.rate))))
             config = LoopConfig(rate=s.rate, mode=s.mode, duration=s.duration, ramp=s.ramp,
-                                lost_after=s.lost_after)
+                                lost_after=lost_after, limits=limits)
             loop = ControlLoop(group, controller, config, sink=_sink(log, backend, s.rate, end),
                                on_ready=notify.ready, on_alive=notify.alive)
             t_wall = time.perf_counter()
             result = loop.run(stop)
             wall = time.perf_counter() - t_wall
+            counters = group.counters()
         finally:
             notify.stopping()
             if notifier is not None:
@@ -314,16 +344,40 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
                 capture.flush()
             group.close()
     finally:
-        if sim is not None:
+        if sim is not None and s.modules is None:
             sim.bus.shutdown()
             bus_spec.shutdown()
+        elif capture is not None and s.modules is not None:
+            bus_spec.taps.remove(capture.on_message_received)
         if log is not None:
             log.close()
     summary = _summary(s, controller, result, wall, backend, end)
     summary["exit"] = 0 if result.ok else 1
+    summary["lost_after"] = lost_after
+    summary["driver"] = _driver_counts(counters)
     if sim is not None and sim.faults is not None:
-        summary["faults"] = sim.faults.counts
+        summary["faults"] = {k: v for k, v in sim.faults.counts.items() if v}
+        summary["frames_lost"] = dict(sim.faults.dropped)
     return summary
+
+
+def _driver_counts(counters) -> dict:
+    """The driver's counters for the summary (sea_modules.records.Counters)."""
+    return {k: v for k, v in counters.as_dict().items() if k not in ("n", "consecutive_missing")}
+
+
+def _check_ready(group: ModuleGroup) -> None:
+    """Every module must be DISABLED before the daemon touches it. An e-stop stays latched
+    across a host restart, and a module left in a fault or SAFE is not cleared behind the
+    operator's back: `sea bus clear` is the explicit action that releases them."""
+    states = group.states
+    others = {n: st for n, st in states.items() if st != State.DISABLED}
+    if others:
+        err = StateError(State.DISABLED, others)
+        hint = ("; an e-stop is latched: release it with `sea bus clear --node N` when it is "
+                "safe" if State.ESTOP in others.values() else
+                "; clear faults with `sea bus clear --node N`")
+        raise DriverError(f"{err}{hint}") from err
 
 
 class Ending:
@@ -422,6 +476,11 @@ def _print(s: dict) -> None:
         print(f", lateness p50 {loop['lateness_us_p50']:.0f} us p99 "
               f"{loop['lateness_us_p99']:.0f} us", end="")
     print(f", overruns {loop['overruns']}, missing feedback {loop['missing_feedback']}")
+    if loop["limited"] or loop["implausible"]:
+        print(f"  host limits: {loop['limited']} setpoints clamped, {loop['implausible']} "
+              "implausible torques not used")
+    if s.get("faults"):
+        print(f"  faults injected: {s['faults']}; frames lost: {s.get('frames_lost', {})}")
     if s["log"]:
         print(f"  log: {s['log']}")
 

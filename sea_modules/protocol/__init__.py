@@ -5,15 +5,15 @@ from .constants import (
     State, Status, TelemetryPage,
 )
 from .frames import (
-    BY_NAME, CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, FRAMES, GROUP_POS, HEARTBEAT, NMT, POS_CMD,
-    SYNC, TELEMETRY, classify, group_nodes,
+    BY_NAME, CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, FRAMES, GROUP_POS, HEARTBEAT, ID_ASSIGN,
+    ID_RSP, NMT, POS_CMD, SYNC, TELEMETRY, classify, group_nodes,
 )
 from .layout import Field, FrameSpec, InvalidFrame, Mux
 from .registers import REGISTERS, Register, register
 
 __all__ = [
     "BY_NAME", "CONFIG_REQ", "CONFIG_RSP", "FAULT", "FEEDBACK", "FRAMES", "GROUP_POS",
-    "GROUP_SIZE", "HEARTBEAT", "MAX_NODE", "NMT", "POS_CMD", "PROTOCOL_VERSION", "REGISTERS",
+    "GROUP_SIZE", "HEARTBEAT", "ID_ASSIGN", "ID_RSP", "MAX_NODE", "NMT", "POS_CMD", "PROTOCOL_VERSION", "REGISTERS",
     "SYNC", "TELEMETRY", "ConfigOp", "ConfigStatus", "FaultCode", "Field", "FrameSpec",
     "InvalidFrame", "Mux", "Nmt", "Register", "SafeMode", "State", "Status", "TelemetryPage",
     "classify", "group_nodes", "register",

@@ -116,8 +116,25 @@ HEARTBEAT = FrameSpec(
     "boot-up frame",
 )
 
+ID_ASSIGN = FrameSpec(
+    "ID_ASSIGN", 0xF, "host", "fixed",
+    (Field("serial", "u32", comment="serial number of the module addressed", **U32_FULL),
+     Field("node", "u8", comment="its new node id", raw_min=1, raw_max=127)),
+    "give the module with this serial number a new node id (accepted only while DISABLED; "
+    "kept across reboots)", length=5,
+)
+ID_RSP = FrameSpec(
+    "ID_RSP", 0xF, "module", "node",
+    (Field("status", "u8", choices=_names(ConfigStatus)),
+     Field("serial", "u32", comment="the module's serial number", **U32_FULL),
+     Field("previous", "u8", comment="its node id before the request", raw_min=1,
+           raw_max=127)),
+    "answer to ID_ASSIGN, sent from the node id the module has after it", length=6,
+)
+
 FRAMES: tuple[FrameSpec, ...] = (
-    NMT, SYNC, FAULT, GROUP_POS, FEEDBACK, POS_CMD, TELEMETRY, CONFIG_RSP, CONFIG_REQ, HEARTBEAT
+    NMT, SYNC, FAULT, GROUP_POS, FEEDBACK, POS_CMD, TELEMETRY, CONFIG_RSP, CONFIG_REQ, HEARTBEAT,
+    ID_ASSIGN, ID_RSP,
 )
 BY_NAME: dict[str, FrameSpec] = {f.name: f for f in FRAMES}
 
