@@ -592,8 +592,8 @@ class ModuleGroup:
 
     def assign_id(self, serial: int, node: int, *, timeout: float | None = None) -> int:
         """Give the module with serial number `serial` the node id `node` (ID_ASSIGN); returns
-        its previous id. Modules accept it only while DISABLED; ConfigError-like DriverError
-        otherwise, or when no module answers. The module need not be in this group: addressed
+        its previous id. Modules accept it only while DISABLED: a DriverError names the
+        refusal, or says that no module answered. The module need not be in this group: addressed
         by serial, it can be renumbered even when two modules share an id. Checking that
         `node` is free is the caller's business (`sea bus set-id` does it)."""
         if not 0 <= serial <= 0xFFFFFFFF or not 1 <= node <= 127:

@@ -236,6 +236,11 @@ class FaultInjector:
         return dataclasses.replace(sensors, **changes)
 
     # ------------------------------------------------------------------ time
+    def next_due(self) -> float:
+        """Module time at which a delayed frame or a late SYNC falls due (inf: none)."""
+        return min([d[0] for d in self._delayed] + [d[0] for d in self._late_syncs],
+                   default=math.inf)
+
     def tick(self, now: float, *, reboot: Callable[[np.ndarray], None],
              bus_off: Callable[[np.ndarray, bool, float], None],
              late_sync: Callable[[np.ndarray, bytes], None]) -> None:

@@ -87,6 +87,8 @@ class SimulatedModules:
             horizon = min(fw.next_duty(), wall + 0.05)
             if realtime:
                 horizon = min(horizon, self._t0 + self.backend.time + self.physics_dt)
+                if self.faults is not None:  # delayed frames and late SYNCs on time
+                    horizon = min(horizon, self._t0 + self.faults.next_due())
             msg = self.bus.recv(timeout=max(0.0, horizon - time.perf_counter()))
             wall = time.perf_counter()
             if msg is not None and not msg.is_error_frame and not msg.is_remote_frame:

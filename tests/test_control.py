@@ -301,3 +301,28 @@ def test_the_hexapod_world_served_by_sea_sim_in_another_process(hub, tmp_path):
     assert snap.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bad = sea("sim", "--bus", hub, "--world", "rocks:1", "--record", str(tmp_path / "r.gif"))
     assert bad.wait(timeout=30) == 2 and "planar" in bad.stderr.read()
+
+
+def test_the_log_backlog_is_bounded_and_loses_nothing(tmp_path):
+    """A producer faster than the writer (a lockstep run) waits for it rather than grow the
+    queue without end; every message still reaches the file."""
+    from tools.mcaplog import BACKLOG, McapLog
+    log = McapLog(tmp_path / "b.mcap")
+    joints = {k: [0.123456789] * 18 for k in ("setpoint", "position", "deflection", "torque")}
+    deepest = 0
+    for k in range(5 * BACKLOG):
+        log.write("/joints", k * 0.01, joints)
+        deepest = max(deepest, log._queue.qsize())
+    log.close()
+    assert BACKLOG // 2 <= deepest <= BACKLOG + 1  # it filled up, and no further
+    assert sum(1 for t, _, _ in read_messages(tmp_path / "b.mcap") if t == "/joints") \
+        == 5 * BACKLOG
+
+
+def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):
+    from tools.mcaplog import BACKLOG, McapLog
+    log = McapLog(tmp_path / "d.mcap")
+    log._file.close()  # the disk went away under the writer
+    with pytest.raises(RuntimeError, match="writing .*d.mcap failed"):
+        for k in range(100 * BACKLOG):
+            log.write("/events", k * 0.01, {"level": "info", "kind": "x", "text": "y" * 500})

@@ -1,7 +1,10 @@
 """MCAP run logs (DESIGN section 5): JSON-schema channels Foxglove plots without extensions.
 
 Writing stays off the control loop's hot path. The loop hands each message (topic, time,
-dict) to a queue. A writer thread encodes it to JSON and adds it to the file.
+dict) to a queue. A writer thread encodes it to JSON and adds it to the file. The queue is
+bounded (BACKLOG messages): when the writer falls that far behind, `write` waits for it rather
+than drop a message or let memory grow. A lockstep run, which outpaces the writer, is then paced
+by it; a realtime run waits only if the disk stalls, and the loop counts the overruns.
 
 The file is written in chunks of 32 KiB (zstd). A completed chunk is flushed to disk, so a
 SIGKILL loses at most the chunk being filled. `recover` rebuilds a finished, indexed file from
@@ -25,6 +28,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 CHUNK = 32 * 1024
+BACKLOG = 2048  # messages queued at most (a few MB); bench/soak.py measured why
 
 _ARRAY = {"type": "array", "items": {"type": "number"}}
 SCHEMAS = {
@@ -64,7 +68,9 @@ class McapLog:
             self._channels[topic] = self._writer.register_channel(topic, "json", sid)
         for name, data in (metadata or {}).items():
             self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()  # C, lock-free put: the fast path
+        self._room = threading.Condition()  # the slow path, only when the backlog is full
+        self._full = False
         self.written = 0
         self.error: BaseException | None = None
         self._thread = threading.Thread(target=self._drain, name="McapLog", daemon=True)
@@ -75,7 +81,27 @@ class McapLog:
         (time s, arbitration id, data bytes), which the writer thread turns into JSON."""
         if topic not in self._channels:
             raise ValueError(f"no channel {topic!r}; channels: {', '.join(self._channels)}")
-        self._queue.put((topic, t, message))
+        self._put((topic, t, message))
+
+    def _put(self, item) -> None:
+        """Queue an item. With BACKLOG items waiting, first wait until the writer has drained
+        half of them; a dead writer is an error, not a hang."""
+        if self._queue.qsize() >= BACKLOG:
+            with self._room:
+                self._full = True
+                while self._queue.qsize() >= BACKLOG // 2:
+                    if not self._thread.is_alive():
+                        raise RuntimeError(f"writing {self.path} failed: {self.error!r}") \
+                            from self.error
+                    self._room.wait(0.5)
+        self._queue.put(item)
+
+    def _make_room(self) -> None:
+        """Writer side: wake a waiting `_put` once half the backlog is written."""
+        if self._full and self._queue.qsize() < BACKLOG // 2:
+            with self._room:
+                self._full = False
+                self._room.notify_all()
 
     def _drain(self) -> None:
         w, chan, f = self._writer, self._channels, self._file
@@ -83,6 +109,7 @@ class McapLog:
         try:
             while True:
                 item = self._queue.get()
+                self._make_room()
                 if item is None:
                     return
                 topic, t, message = item
@@ -103,7 +130,8 @@ class McapLog:
 
     def close(self) -> None:
         """Write what is queued, the summary and the footer."""
-        self._queue.put(None)
+        if self._thread.is_alive():
+            self._queue.put(None)  # past any backlog: close never waits on a full queue
         self._thread.join()
         self._writer.finish()
         self._file.close()
