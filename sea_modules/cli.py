@@ -4,7 +4,7 @@
     sea bus dump --bus SPEC -o run.log   every frame, in candump -L format (cantools decode reads it)
     sea bus monitor --bus SPEC           live decoded view, a line per frame id (as cansniffer)
     sea bus estop --bus SPEC             latch e-stop on every module
-    sea bus clear --bus SPEC --node N    clear faults / e-stop (-> DISABLED)
+    sea bus clear --bus SPEC [--node N]  clear faults / e-stop (-> DISABLED); default: all
     sea bus config get|set --bus SPEC --node N REGISTER [VALUE]
     sea bus set-id --bus SPEC --serial 0x5EA00003 --node 20
                                          renumber a module, addressed by its serial (DISABLED)
@@ -24,7 +24,7 @@ import can
 
 from .bus import open_bus
 from .driver import ConfigError, DriverError, ModuleGroup, StateError
-from .protocol import REGISTERS, InvalidFrame, State
+from .protocol import REGISTERS, InvalidFrame, Nmt, State
 from .protocol.frames import classify
 
 ALL_NODES = range(1, 128)
@@ -60,8 +60,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     q = with_bus("estop", "latch e-stop on every module")
     q.set_defaults(func=estop)
 
-    q = with_bus("clear", "clear faults and e-stop (modules go DISABLED)")
-    q.add_argument("--node", type=int, action="append", required=True)
+    q = with_bus("clear", "clear faults and e-stop (modules go DISABLED, never moving)")
+    q.add_argument("--node", type=int, action="append",
+                   help="a module to clear (repeatable); default: every module heard")
     q.set_defaults(func=clear)
 
     q = with_bus("config", "read or write a configuration register")
@@ -223,13 +224,23 @@ def estop(args: argparse.Namespace) -> int:
 
 
 def clear(args: argparse.Namespace) -> int:
-    with ModuleGroup(args.bus, args.node) as group:
+    """Clear the named modules, or with no --node every module heard (one broadcast)."""
+    with ModuleGroup(args.bus, args.node or ALL_NODES) as group:
         try:
-            group.clear()
+            if args.node:
+                group.clear()
+                nodes = args.node
+            else:
+                nodes = sorted(group.discover(0.3, full=True).found)
+                if not nodes:
+                    print("sea bus clear: no module answered", file=sys.stderr)
+                    return 1
+                group.nmt(Nmt.CLEAR, 0)
+                group.wait_for_state(State.DISABLED, nodes)
         except StateError as exc:
             print(f"sea bus clear: {exc}", file=sys.stderr)
             return 1
-    _emit(args, {"cleared": args.node}, f"cleared {args.node}: DISABLED")
+    _emit(args, {"cleared": nodes}, f"cleared {nodes}: DISABLED")
     return 0
 
 

@@ -125,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
                "frames_sent": sim.frames_sent, "send_errors": sim.send_errors,
                "frames_invalid": sim.firmware.frames_invalid.tolist()}
     if sim.faults is not None:
-        summary["faults"] = sim.faults.counts
+        summary["faults"] = {k: v for k, v in sim.faults.counts.items() if v}
+        summary["frames_lost"] = dict(sim.faults.dropped)
     if backend is not None and is_3d(args.world):
         summary["world"] = args.world
         summary["distance_m"] = backend.distance()

@@ -115,3 +115,32 @@ def test_bus_estop_and_clear_from_the_command_line(hub):
         sim.send_signal(signal.SIGINT)
         sim.communicate(timeout=15)
     assert sim.returncode == 0
+
+
+def test_sea_sim_injects_faults_across_processes_through_sea_bus_hub():
+    """`sea bus hub` (ours, on loopback) and `sea sim --fault`: node 3 misses every SYNC, node
+    5 loses every frame from the start, and the summary counts both."""
+    port = free_port()
+    hub = subprocess.Popen([sys.executable, "-m", "tools.cli", "bus", "hub", "--port",
+                            str(port)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    bus = f"remote:ws://127.0.0.1:{port}"
+    try:
+        wait_for_port(port, hub)
+        sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus", bus, "--json",
+                                "--fault", "nosync:3", "--fault", "drop:5:1"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert "serving 18 modules" in sim.stdout.readline()
+        with ModuleGroup(bus, range(1, 19), feedback_timeout=0.05) as group:
+            found = group.discover(1.0)
+            assert found.missing == (5,)  # its heartbeats are lost too
+            fresh = np.array([group.cycle().fresh for _ in range(20)])
+        sim.send_signal(signal.SIGTERM)
+        out, err = sim.communicate(timeout=20)
+    finally:
+        hub.terminate()
+        hub.wait(10)
+    assert not fresh[:, 2].any() and not fresh[:, 4].any()
+    assert fresh[:, [i for i in range(18) if i not in (2, 4)]].all()
+    summary = json.loads(out.splitlines()[-1])
+    assert summary["faults"]["nosync"] == summary["syncs"] == 20
+    assert summary["frames_lost"]["FEEDBACK"] == 20 and summary["frames_lost"]["HEARTBEAT"] > 0

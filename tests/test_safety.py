@@ -228,3 +228,13 @@ def test_a_restarted_daemon_keeps_the_last_runs_log_and_takes_faults_from_the_co
     assert len(logs) == 2 and str(logs[0]) == first["log"]
     assert main(["control", "--bus", "virtual:x", "--fault", "drop:1:0.1"]) == 2
     assert "--fault are for the embedded simulator" in capsys.readouterr().err
+
+
+def test_sea_bus_estop_latches_every_module_and_clear_without_nodes_releases_them(capsys):
+    with SimulatedModules("virtual:es", "snake18") as sim:
+        code, out, _ = _sea(capsys, "bus", "estop", "--bus", "virtual:es")
+        assert code == 0 and "latched on 18 of 18" in out
+        assert (sim.firmware.state == int(State.ESTOP)).all()
+        code, out, _ = _sea(capsys, "bus", "clear", "--bus", "virtual:es", "--json")
+        assert code == 0 and json.loads(out) == {"cleared": list(range(1, 19))}
+        assert (sim.firmware.state == int(State.DISABLED)).all()

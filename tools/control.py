@@ -374,9 +374,9 @@ def _check_ready(group: ModuleGroup) -> None:
     others = {n: st for n, st in states.items() if st != State.DISABLED}
     if others:
         err = StateError(State.DISABLED, others)
-        hint = ("; an e-stop is latched: release it with `sea bus clear --node N` when it is "
-                "safe" if State.ESTOP in others.values() else
-                "; clear faults with `sea bus clear --node N`")
+        hint = ("; an e-stop is latched: release it with `sea bus clear` when it is safe"
+                if State.ESTOP in others.values() else
+                "; clear faults with `sea bus clear [--node N]`")
         raise DriverError(f"{err}{hint}") from err
 
 
