@@ -27,9 +27,11 @@ from .backend import LIMP, POSITION, PhysicsBackend, Sensors
 
 Send = Callable[[int, bytes], None]
 OVER_TEMPERATURE_C = 80.0
-# rad the motor may turn while the output encoder's reading stays exactly the same: more, and
-# the output encoder is stuck (through the spring, a moving motor always moves the output)
-ENCODER_SLIP = 0.05
+# The spring cannot be wound further than the motor can push: |deflection| <= torque_limit /
+# spring_k, plus a margin for dynamics. An output reading that stands still while the apparent
+# deflection is beyond PLAUSIBLE times that is a stuck encoder. A joint held against an obstacle
+# also reads still, but its deflection stays within the bound, so it does not trip.
+PLAUSIBLE = 1.5
 _FB_FIELDS = {f.name: f for f in FEEDBACK.fields}
 
 
@@ -57,7 +59,6 @@ class ModuleFirmware:
             faults.bind(self.nodes, self.config["spring_k"])
         first = backend.sense()
         self._enc_output = first.output_angle.copy()  # stuck-encoder supervision
-        self._enc_motor = first.motor_angle.copy()
 
     # ------------------------------------------------------------------ power-on and reset
     def _power_on(self, mask: np.ndarray, now: float) -> None:
@@ -371,8 +372,8 @@ class ModuleFirmware:
                 self._fault_frame(i, FaultCode.WATCHDOG, int(idle[i] * 1000))
         stuck = self._stuck_encoders(sensors)
         if stuck.any():
-            self._trip(stuck, FaultCode.ENCODER, now, wall,
-                       np.abs(sensors.motor_angle - self._enc_motor) * 1e6)
+            self._trip(stuck, FaultCode.ENCODER, now, wall,  # detail: deflection in urad
+                       np.abs(sensors.motor_angle - sensors.output_angle) * 1e6)
         temperature = sensors.motor_temperature
         hot = (temperature > OVER_TEMPERATURE_C) & (self.state != int(State.FAULT)) \
             & (self.state != int(State.ESTOP))
@@ -389,14 +390,14 @@ class ModuleFirmware:
             self._fault_frame(i, code, int(detail[i]))
 
     def _stuck_encoders(self, sensors: Sensors) -> np.ndarray:
-        """Modules driving their motor whose output reading has not changed by a single bit
-        while the motor turned more than ENCODER_SLIP."""
-        moved = sensors.output_angle != self._enc_output
+        """Modules driving their motor whose output reading has not changed since the last
+        sample while the deflection it implies is beyond what the motor can wind the spring to
+        (PLAUSIBLE x torque_limit / spring_k)."""
+        still = sensors.output_angle == self._enc_output
         self._enc_output = sensors.output_angle.copy()
-        self._enc_motor[moved] = sensors.motor_angle[moved]
         driving = np.isin(self.state, [int(State.ENABLED), int(State.SAFE)])
-        stuck = driving & ~moved & (np.abs(sensors.motor_angle - self._enc_motor) > ENCODER_SLIP)
-        return stuck
+        bound = PLAUSIBLE * self.config["torque_limit"] / self.config["spring_k"]
+        return driving & still & (np.abs(sensors.motor_angle - sensors.output_angle) > bound)
 
     def bus_off(self, mask: np.ndarray, going_off: bool, seconds: float, now: float,
                 wall: float) -> None:

@@ -154,7 +154,9 @@ def test_a_stuck_output_encoder_trips_the_module(tmp_path):
     summary, events, sim, _ = _run_on("stuck:5@1", tmp_path)  # a lateral joint, moving
     assert summary["exit"] == 1 and summary["reason"] == "module(s) [5] tripped"
     assert sim.firmware.fault[4] == int(FaultCode.ENCODER)
-    assert 1.0 < summary["control_time_s"] < 1.5
+    # once the motor has turned 1.5 x 7 / 20 = 0.525 rad past the frozen reading (the wave's
+    # amplitude is 1 rad, its period 6.3 s): within a third of a period
+    assert 1.0 < summary["control_time_s"] < 3.0
 
 
 def test_a_torque_spike_beyond_belief_is_not_used(tmp_path):
