@@ -58,7 +58,6 @@ def through_the_bus(seconds: float, world: str, robot: str = "snake18",
             theta = ctl.step(-fb.torque, DT)
         wall = time.perf_counter() - t0
     host.shutdown()
-    sim.bus.shutdown()
     return {"simulated_s": cycles * DT, "wall_s": wall, "rtf": cycles * DT / wall,
             "cycle_us_mean": wall / cycles * 1e6, "contacts_at_end": int(be.data.ncon),
             "displacement_m": np.round(be.displacement(), 4).tolist()}, commands

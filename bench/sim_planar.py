@@ -68,7 +68,6 @@ def through_the_bus(seconds: float, seed: int, in_process: bool = False) -> tupl
         wall = time.perf_counter() - t0
     if in_process:
         host.shutdown()
-        sim.bus.shutdown()
     simulated = cycles * DT
     return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
             "physics_wall_s": physics[0], "physics_share": physics[0] / wall,

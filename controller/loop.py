@@ -186,11 +186,11 @@ class ControlLoop:
             wild = fb.fresh & (np.abs(fb.torque) > self.config.implausible * lim.torque_limit)
             if wild.any():
                 self.stats.implausible += int(wild.sum())
-                self.event("implausible", f"torque of node(s) {self._nodes(wild)} beyond "
+                nodes = self._nodes(wild)
+                self.event("implausible", f"torque of node(s) {nodes} beyond "
                            f"{self.config.implausible:g} x torque_limit: not used",
-                           level="warning", nodes=self._nodes(wild))
+                           level="warning", nodes=nodes)
                 usable = fb.fresh & ~wild
-        self._usable = usable
         missing = ~usable
         self.stats.missing_feedback += int(missing.sum())
         self._missing_run = np.where(missing, self._missing_run + 1, 0)
@@ -204,7 +204,7 @@ class ControlLoop:
         return self._nodes(bad & fb.fresh)
 
     def _lost(self) -> list[int]:
-        return [self.group.nodes[i] for i in np.flatnonzero(self._missing_run >= self.config.lost_after)]
+        return self._nodes(self._missing_run >= self.config.lost_after)
 
     # ------------------------------------------------------------------ the run
     def run(self, stop: threading.Event | None = None) -> LoopResult:

@@ -255,6 +255,16 @@ class ModuleGroup:
         if self._fb_count == len(self.nodes):
             self._cond.notify_all()
 
+    def _wait(self, done, deadline: float) -> bool:
+        """With `_cond` held: wait until `done()`, the deadline or a receive failure; returns
+        whether `done()` came true."""
+        while not done():
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0 or self._rx_error is not None:
+                return False
+            self._cond.wait(remaining)
+        return True
+
     def _check_alive(self) -> None:
         if self._rx_error is not None:
             raise DriverError(f"bus receive failed: {self._rx_error!r}") from self._rx_error
@@ -443,15 +453,10 @@ class ModuleGroup:
             return hb is not None and hb.state == state and (since is None or hb.time >= since)
 
         with self._cond:
-            while True:
-                offenders = {n: (hb.state if hb else None) for n in targets
-                             if not ok(hb := self._heartbeats.get(n))}
-                if not offenders:
-                    return
-                remaining = deadline - time.perf_counter()
-                if remaining <= 0 or self._rx_error is not None:
-                    raise StateError(state, offenders)
-                self._cond.wait(remaining)
+            if not self._wait(lambda: all(ok(self._heartbeats.get(n)) for n in targets),
+                              deadline):
+                raise StateError(state, {n: (hb.state if hb else None) for n in targets
+                                         if not ok(hb := self._heartbeats.get(n))})
 
     @property
     def states(self) -> dict[int, State | None]:
@@ -521,14 +526,9 @@ class ModuleGroup:
                                for (node, op, reg, value), _ in pending])
             deadline = time.perf_counter() + wait
             with self._cond:
-                while True:
-                    pending = [(r, k) for r, k in pending if k not in self._config_rsp]
-                    remaining = deadline - time.perf_counter()
-                    if not pending or remaining <= 0 or self._rx_error is not None:
-                        break
-                    self._cond.wait(remaining)
-                if not pending:
+                if self._wait(lambda: all(k in self._config_rsp for _, k in pending), deadline):
                     return [self._config_rsp.pop(k) for k in keys]
+                pending = [(r, k) for r, k in pending if k not in self._config_rsp]
             self._check_alive()
         (node, _, reg, _), _ = pending[0]
         raise ConfigError(node, reg, f"no CONFIG_RSP within {wait} s, "
@@ -603,14 +603,10 @@ class ModuleGroup:
             self._id_rsp.pop(serial, None)
         self._send(ID_ASSIGN.frame_id(), ID_ASSIGN.encode(serial=serial, node=node))
         wait = self.config_timeout if timeout is None else timeout
-        deadline = time.perf_counter() + wait
         with self._cond:
-            while serial not in self._id_rsp:
-                remaining = deadline - time.perf_counter()
-                if remaining <= 0 or self._rx_error is not None:
-                    raise DriverError(f"no module with serial {serial:#x} answered ID_ASSIGN "
-                                      f"within {wait} s")
-                self._cond.wait(remaining)
+            if not self._wait(lambda: serial in self._id_rsp, time.perf_counter() + wait):
+                raise DriverError(f"no module with serial {serial:#x} answered ID_ASSIGN "
+                                  f"within {wait} s")
             rsp = self._id_rsp.pop(serial)
         status = ConfigStatus(rsp["status"])
         if status != ConfigStatus.OK:

@@ -141,9 +141,6 @@ class FaultInjector:
         """The modules' node ids (and their spring_k register, read live for spikes)."""
         self.nodes, self.spring_k = nodes, spring_k
 
-    def _off_bus(self, node: int) -> bool:
-        return any(f.kind == "busoff" and f.applies(node, self.now) for f in self.faults)
-
     # ------------------------------------------------------------------ outgoing
     def send(self, arbitration_id: int, data: bytes) -> None:
         node = arbitration_id & 0x7F
@@ -188,13 +185,15 @@ class FaultInjector:
         """Which modules hear this frame now (None: all of them). A SYNC that a module hears
         late is kept and handed back by `tick` when due."""
         nodes = self.nodes
-        hear = None
-        for f in self.faults:
-            if f.kind == "busoff" and f.active(self.now):
-                hear = (np.ones(len(nodes), dtype=bool) if hear is None else hear) & ~f.mask(nodes)
-        if arbitration_id != SYNC.frame_id():
+        off_bus = [f for f in self.faults if f.kind == "busoff" and f.active(self.now)]
+        is_sync = arbitration_id == SYNC.frame_id()
+        if not off_bus and not is_sync:
+            return None
+        hear = np.ones(len(nodes), dtype=bool)
+        for f in off_bus:
+            hear &= ~f.mask(nodes)
+        if not is_sync:
             return hear
-        hear = np.ones(len(nodes), dtype=bool) if hear is None else hear
         for f in self.faults:
             if f.kind not in ("nosync", "latesync") or not f.active(self.now):
                 continue

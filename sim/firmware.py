@@ -47,6 +47,8 @@ class ModuleFirmware:
         self.backend = backend
         self.send = send
         self.col = {int(node): i for i, node in enumerate(self.nodes)}
+        self._everyone = np.ones(self.n, dtype=bool)  # who hears a frame on a healthy bus
+        self._everyone.flags.writeable = False
         self.serial = serial_base + self.nodes
         self._power_on(np.ones(self.n, dtype=bool), now=0.0)
         self._next_heartbeat = np.zeros(self.n)
@@ -154,26 +156,27 @@ class ModuleFirmware:
         whoever heard it."""
         if extended:
             return False  # not protocol v1 traffic: another device's
+        heard = self._everyone if hear is None else hear
         hit = classify(arbitration_id)
         if hit is None:
             i = self.col.get(arbitration_id & 0x7F)
-            if i is not None and (hear is None or hear[i]):
+            if i is not None and heard[i]:
                 self.frames_invalid[i] += 1  # unknown function addressed to this module
             return False
         spec, address = hit
         if spec.sender == "module":
             return False  # another module's frame
         if spec is SYNC:
-            return self._on_sync(data, now, wall, hear)
+            return self._on_sync(data, now, wall, heard)
         if spec is GROUP_POS:
-            self._on_group(address, data, now, hear)
+            self._on_group(address, data, now, heard)
         elif spec is NMT:
-            self._on_nmt(data, now, wall, hear)
+            self._on_nmt(data, now, wall, heard)
         elif spec is ID_ASSIGN:
-            self._on_id_assign(data, now, hear)
+            self._on_id_assign(data, now, heard)
         else:
             i = self.col.get(address)
-            if i is None or (hear is not None and not hear[i]):
+            if i is None or not heard[i]:
                 return False  # for a module that is not ours, or one that did not hear it
             if spec is POS_CMD:
                 self._on_pos_cmd(i, data, now)
@@ -181,8 +184,7 @@ class ModuleFirmware:
                 self._on_config(i, data)
         return False
 
-    def _on_nmt(self, data: bytes, now: float, wall: float, hear: np.ndarray | None) -> None:
-        heard = np.ones(self.n, dtype=bool) if hear is None else hear
+    def _on_nmt(self, data: bytes, now: float, wall: float, heard: np.ndarray) -> None:
         try:
             v = NMT.decode(data)
         except InvalidFrame:
@@ -217,7 +219,7 @@ class ModuleFirmware:
             if (mask & ~estopped).any():
                 self._reboot(mask & ~estopped, now, wall)
 
-    def _on_id_assign(self, data: bytes, now: float, hear: np.ndarray | None) -> None:
+    def _on_id_assign(self, data: bytes, now: float, heard: np.ndarray) -> None:
         """A new node id for the module with this serial number, only while DISABLED. The id
         is kept across reboots (a real module stores it in flash). Answered with ID_RSP from
         the id the module has afterwards, then a heartbeat from it."""
@@ -225,9 +227,7 @@ class ModuleFirmware:
             v = ID_ASSIGN.decode(data)
         except InvalidFrame:
             return  # addressed by serial: no module can tell it was meant for it
-        hits = np.flatnonzero((self.serial == v["serial"])
-                              & (np.ones(self.n, dtype=bool) if hear is None else hear))
-        for i in hits:
+        for i in np.flatnonzero((self.serial == v["serial"]) & heard):
             i = int(i)
             self.frames_received[i] += 1
             previous = int(self.nodes[i])
@@ -253,10 +253,9 @@ class ModuleFirmware:
     def _count_invalid(self, mask: np.ndarray) -> None:
         self.frames_invalid[mask] += 1
 
-    def _on_group(self, group: int, data: bytes, now: float, hear: np.ndarray | None) -> None:
+    def _on_group(self, group: int, data: bytes, now: float, heard: np.ndarray) -> None:
         slots = [self.col.get(4 * group + k + 1) for k in range(4)]
-        mine = [(k, i) for k, i in enumerate(slots)
-                if i is not None and (hear is None or hear[i])]
+        mine = [(k, i) for k, i in enumerate(slots) if i is not None and heard[i]]
         if not mine:
             return
         try:
@@ -333,9 +332,7 @@ class ModuleFirmware:
         sensors = self.backend.sense()
         return sensors if self.faults is None else self.faults.sense(sensors)
 
-    def _on_sync(self, data: bytes, now: float, wall: float,
-                 hear: np.ndarray | None = None) -> bool:
-        heard = np.ones(self.n, dtype=bool) if hear is None else hear
+    def _on_sync(self, data: bytes, now: float, wall: float, heard: np.ndarray) -> bool:
         if len(data) != SYNC.length:
             self._count_invalid(heard)
             return False

@@ -64,6 +64,12 @@ class HostEnd(can.BusABC):
             except queue.Empty:
                 continue
 
+    def shutdown(self) -> None:
+        """Shut the host's end and the modules' end with it: the pair is one bus."""
+        super().shutdown()
+        if self.modules is not None:
+            self.modules.bus.shutdown()
+
     def answer(self, msg: can.Message) -> None:
         """A frame from the modules."""
         for tap in self.taps:

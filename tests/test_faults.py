@@ -49,7 +49,6 @@ def test_dropped_feedback_is_missing_at_the_fault_rate_on_that_module_only():
         for _ in range(500):
             fresh.append(group.cycle(np.zeros(18)).fresh)
     host.shutdown()
-    sim.bus.shutdown()
     fresh = np.array(fresh)
     others = np.delete(fresh, 2, axis=1)
     assert others.all()
@@ -76,7 +75,6 @@ def _run_on(fault: str, tmp_path, controller: str = "serpenoid", **kw):
                                   modules=modules, log=str(log), **kw))
     events = [m for t, _, m in read_messages(log) if t == "/events"]
     modules[0].shutdown()
-    modules[1].bus.shutdown()
     return summary, events, modules[1], log
 
 
@@ -206,7 +204,6 @@ def test_malformed_frames_are_counted_and_ignored():
             assert fb.fresh[np.arange(18) != 1].all()
         invalid = group.counters().invalid_frames
     host.shutdown()
-    sim.bus.shutdown()
     assert missing > 20 and invalid >= missing
 
 

@@ -79,4 +79,3 @@ def test_the_driver_counts_every_random_frame_and_still_works():
         fb = group.cycle(np.zeros(18))
         assert fb.fresh.all()
     host.shutdown()
-    sim.bus.shutdown()

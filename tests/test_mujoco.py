@@ -57,7 +57,6 @@ def test_the_modules_report_the_torque_mujoco_applies():
             theta = ctl.step(-fb.torque, 0.01)
         fb = group.cycle(theta)
     host.shutdown()
-    sim.bus.shutdown()
     applied = be.actuator_force()
     assert np.abs(applied).max() > 0.2  # the cantilevered front half loads the joints
     # the report samples the encoders at the SYNC, the force is from the last substep of the

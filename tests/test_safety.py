@@ -53,11 +53,6 @@ def _embedded():
     return pair(lambda end: SimulatedModules(end, "snake18", mode="lockstep"))
 
 
-def _close(modules) -> None:
-    modules[0].shutdown()
-    modules[1].bus.shutdown()
-
-
 def test_the_host_clamps_setpoints_to_the_module_limits_and_their_speed(tmp_path):
     log = tmp_path / "wild.mcap"
     summary = run_session(Session(Wild(), sim="ideal", duration=2, ramp=0.2, log=str(log),
@@ -83,7 +78,7 @@ def test_the_module_clamps_what_a_host_sends_beyond_its_limits():
             fb = group.cycle(np.full(18, 3.0))  # no host limit here: the raw driver
         assert fb.has(Status.LIMIT).all()
         assert fb.position.max() < 0.41
-    _close((host, sim))
+    host.shutdown()
 
 
 def test_a_controller_output_that_is_not_finite_is_a_safe_stop(tmp_path):
@@ -115,7 +110,7 @@ def test_an_e_stop_survives_a_host_restart_until_an_operator_clears_it(tmp_path)
     again = run_session(Session(build("serpenoid"), sim="ideal", duration=1, ramp=0.2,
                                 modules=modules))
     assert again["exit"] == 0
-    _close(modules)
+    host.shutdown()
 
 
 def _sea(capsys, *args: str) -> tuple[int, str, str]:

@@ -345,7 +345,6 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
             group.close()
     finally:
         if sim is not None and s.modules is None:
-            sim.bus.shutdown()
             bus_spec.shutdown()
         elif capture is not None and s.modules is not None:
             bus_spec.taps.remove(capture.on_message_received)

@@ -20,7 +20,6 @@ What is checked (`SoakReport.problems` lists each failure in words):
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -115,7 +114,6 @@ def soak(total: float = 3600.0, *, loss: float = 0.01, reboot_every: float = 600
                 break  # a false safe stop: the soak has failed, say so rather than go on
     finally:
         host.shutdown()
-        sim.bus.shutdown()
     report.simulated_s = sim.backend.time
     report.wall_s = time.perf_counter() - t_wall
     report.frames_lost = dict(sim.faults.dropped) if sim.faults else {}
@@ -175,5 +173,3 @@ def _check_totals(report: SoakReport, sim, total: float) -> None:
         n = sum(s["driver"][key] for s in report.sessions if "driver" in s)
         if n:
             report.problems.append(f"{n} {key.replace('_', ' ')}, none injected")
-    if not math.isfinite(report.wall_s):
-        report.problems.append("no wall time")

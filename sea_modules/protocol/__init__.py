@@ -13,8 +13,8 @@ from .registers import REGISTERS, Register, register
 
 __all__ = [
     "BY_NAME", "CONFIG_REQ", "CONFIG_RSP", "FAULT", "FEEDBACK", "FRAMES", "GROUP_POS",
-    "GROUP_SIZE", "HEARTBEAT", "ID_ASSIGN", "ID_RSP", "MAX_NODE", "NMT", "POS_CMD", "PROTOCOL_VERSION", "REGISTERS",
-    "SYNC", "TELEMETRY", "ConfigOp", "ConfigStatus", "FaultCode", "Field", "FrameSpec",
-    "InvalidFrame", "Mux", "Nmt", "Register", "SafeMode", "State", "Status", "TelemetryPage",
-    "classify", "group_nodes", "register",
+    "GROUP_SIZE", "HEARTBEAT", "ID_ASSIGN", "ID_RSP", "MAX_NODE", "NMT", "POS_CMD",
+    "PROTOCOL_VERSION", "REGISTERS", "SYNC", "TELEMETRY", "ConfigOp", "ConfigStatus", "FaultCode",
+    "Field", "FrameSpec", "InvalidFrame", "Mux", "Nmt", "Register", "SafeMode", "State", "Status",
+    "TelemetryPage", "classify", "group_nodes", "register",
 ]
