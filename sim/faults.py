@@ -131,6 +131,7 @@ class FaultInjector:
         self._ended: set[int] = set()  # bus-off windows that have ended
         self._delayed: list[tuple[float, int, bytes]] = []  # (due, id, data), in order
         self._held: dict[int, int] = {}  # node -> frames of it in _delayed
+        self._last_due: dict[int, float] = {}  # node -> when its last held frame is due
         self._late_syncs: list[tuple[float, np.ndarray, bytes]] = []
         self._frozen: dict[int, np.ndarray] = {}  # stuck fault -> output reading at its start
         self.now = 0.0
@@ -167,10 +168,14 @@ class FaultInjector:
                 copies = 2
             elif f.kind == "corrupt" and payload:
                 payload = payload[:-1]
-        if delay > 0 or self._held.get(node):  # a delayed module's frames stay in order
+        if delay > 0 or self._held.get(node):  # a delayed module's frames stay in order:
+            due = self.now + delay  # none leaves before one it sent earlier
+            if self._held.get(node):
+                due = max(due, self._last_due[node])
             for _ in range(copies):
-                self._delayed.append((self.now + delay, arbitration_id, payload))
+                self._delayed.append((due, arbitration_id, payload))
             self._held[node] = self._held.get(node, 0) + copies
+            self._last_due[node] = due
             return
         for _ in range(copies):
             self._send(arbitration_id, payload)

@@ -235,3 +235,23 @@ def test_sea_bus_monitor_decodes_the_bus_and_names_malformed_frames(capsys):
     assert all(f"HEARTBEAT node {n}" in kinds for n in range(1, 19))
     assert kinds["HEARTBEAT node 1"]["decoded"].startswith("state=1 ")
     assert kinds["FEEDBACK node 4"]["decoded"].startswith("INVALID: ")
+
+
+def test_a_delayed_modules_frames_stay_in_order_when_the_delay_ends():
+    """Frames sent after a delay window ends queue behind the ones still held: the module's
+    frames leave in the order it sent them."""
+    from sim.faults import FaultInjector
+    out = []
+    inj = FaultInjector([Fault("delay", (5,), 0.015, 1.0, 1.03)],
+                        lambda arb, data: out.append(data))
+    inj.bind(np.arange(1, 19), np.full(18, 20.0))
+    ticks = dict(reboot=None, bus_off=None, late_sync=None)
+    inj.tick(1.02, **ticks)
+    inj.send(FEEDBACK.frame_id(5), b"A")  # delayed to 1.035
+    inj.tick(1.03, **ticks)  # the window has ended
+    inj.send(FEEDBACK.frame_id(5), b"B")  # not delayed itself, but behind A
+    inj.send(FEEDBACK.frame_id(6), b"C")  # another module: not held at all
+    inj.tick(1.03, **ticks)
+    assert out == [b"C"]
+    inj.tick(1.04, **ticks)
+    assert out == [b"C", b"A", b"B"]
