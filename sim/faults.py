@@ -116,8 +116,8 @@ class FaultInjector:
 
     `counts[kind]` counts every fault that happened: frames for the frame faults, SYNCs for the
     SYNC faults, module-samples for the sensor faults, events for reboot and bus-off;
-    `dropped[frame name]` counts the dropped frames by kind (a lost FEEDBACK is a missing
-    feedback at the host, a lost HEARTBEAT is not).
+    `dropped[frame name]` and `delayed[frame name]` count the dropped and delayed frames by
+    kind (a lost FEEDBACK is a missing feedback at the host, a lost HEARTBEAT is not).
     """
 
     def __init__(self, faults: Sequence[Fault], send: Callable[[int, bytes], None], *,
@@ -127,6 +127,7 @@ class FaultInjector:
         self.rng = np.random.default_rng(seed)
         self.counts = {k: 0 for k in KINDS}
         self.dropped: dict[str, int] = {}
+        self.delayed: dict[str, int] = {}
         self._fired: set[int] = set()  # faults whose start has been acted on
         self._ended: set[int] = set()  # bus-off windows that have ended
         self._delayed: list[tuple[float, int, bytes]] = []  # (due, id, data), in order
@@ -152,17 +153,19 @@ class FaultInjector:
             if f.kind in ("silent", "busoff"):
                 if f.kind == "silent":  # a bus-off counts once, as an event (tick)
                     self.counts["silent"] += 1
-                self._count_drop(arbitration_id)
+                self._count_frame(self.dropped, arbitration_id)
                 return
             if f.kind == "delay":
-                self.counts["delay"] += 1
+                if not delay:  # overlapping delay windows delay a frame once
+                    self.counts["delay"] += 1
+                    self._count_frame(self.delayed, arbitration_id)
                 delay = max(delay, f.value)
                 continue
             if f.kind not in OUTGOING or self.rng.random() >= f.value:
                 continue
             self.counts[f.kind] += 1
             if f.kind == "drop":
-                self._count_drop(arbitration_id)
+                self._count_frame(self.dropped, arbitration_id)
                 return
             if f.kind == "duplicate":
                 copies = 2
@@ -180,10 +183,11 @@ class FaultInjector:
         for _ in range(copies):
             self._send(arbitration_id, payload)
 
-    def _count_drop(self, arbitration_id: int) -> None:
+    @staticmethod
+    def _count_frame(table: dict[str, int], arbitration_id: int) -> None:
         hit = classify(arbitration_id)
         name = hit[0].name if hit else "unknown"
-        self.dropped[name] = self.dropped.get(name, 0) + 1
+        table[name] = table.get(name, 0) + 1
 
     # ------------------------------------------------------------------ incoming
     def hearing(self, arbitration_id: int, data: bytes) -> np.ndarray | None:

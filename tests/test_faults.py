@@ -122,7 +122,8 @@ def test_delayed_feedback_is_stale_and_not_used(tmp_path):
     the previous cycle's echo, so it is counted stale and not used; the run goes on."""
     summary, events, sim, log = _run_on("delay:5:0.015@1-1.03", tmp_path)
     assert summary["exit"] == 0, summary["reason"]
-    assert sim.faults.counts["delay"] == 3
+    # FEEDBACK only: a heartbeat (wall-clock timed) may fall in the window too
+    assert sim.faults.delayed["FEEDBACK"] == 3
     assert summary["driver"]["stale_feedback"] == 3
     assert summary["loop"]["missing_feedback"] == 3
     joints = [m for t, _, m in read_messages(log) if t == "/joints"]
