@@ -14,7 +14,7 @@ from sim.planar.chain import links
 from sim.planar.pegs import free
 from sim.planar.push import Push
 from tools.cli import main
-from tools.daemon.session import Session, run_session
+from tools.daemon.session import Hooks, Session, run_session
 from tools.experiments import calibrate, fig10
 from tools.experiments.body import crest_push, lateral_offsets, link_of_arc
 from tools.experiments.stats import mean_sd, paired_permutation
@@ -83,8 +83,8 @@ def test_a_sessions_end_condition_stops_the_run_and_the_metric():
         seen.append(backend)
         return "enough" if backend.time >= 8.0 else None
 
-    summary = run_session(Session(build("three-windows"), sim="pegs:3", duration=20, ramp=0.5,
-                                  until=after_eight_seconds))
+    summary = run_session(Session(build("three-windows"), sim="pegs:3", duration=20, ramp=0.5),
+                          hooks=Hooks(until=after_eight_seconds))
     assert summary["exit"] == 0 and summary["reason"] == "enough"
     assert 8.0 <= summary["control_time_s"] <= 8.2
     # one whole wave period fits between the ramp-in's end (0.5 s) and the end of control

@@ -19,6 +19,7 @@ from sea_modules.protocol.frames import FEEDBACK
 from sim.faults import Fault, parse_fault
 from sim.inprocess import pair
 from sim.server import SimulatedModules
+from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session
 from tools.cli.log import frames as log_frames
 from tools.mcaplog import read_messages
@@ -60,8 +61,9 @@ def test_dropped_feedback_is_missing_at_the_fault_rate_on_that_module_only():
 
 def _run(fault: str, tmp_path, **kw):
     log = tmp_path / "f.mcap"
-    summary = run_session(Session(build("three-windows"), sim="ideal", duration=3, ramp=0.5,
-                                  faults=[parse_fault(fault)], log=str(log), can_log=False, **kw))
+    sim = Embedded("ideal", faults=[parse_fault(fault)])
+    summary = run_session(Session(build("three-windows"), sim=sim, duration=3, ramp=0.5,
+                                  log=str(log), can_log=False, **kw))
     events = [m for t, _, m in read_messages(log) if t == "/events"]
     return summary, events
 
@@ -72,8 +74,8 @@ def _run_on(fault: str, tmp_path, controller: str = "serpenoid", **kw):
     modules = pair(lambda end: SimulatedModules(end, "snake18", mode="lockstep",
                                                 faults=[parse_fault(f) for f in fault.split()]))
     log = tmp_path / "f.mcap"
-    summary = run_session(Session(build(controller), sim="ideal", duration=3, ramp=0.5,
-                                  modules=modules, log=str(log), **kw))
+    summary = run_session(Session(build(controller), sim=Embedded("ideal", running=modules),
+                                  duration=3, ramp=0.5, log=str(log), **kw))
     events = [m for t, _, m in read_messages(log) if t == "/events"]
     modules[0].shutdown()
     return summary, events, modules[1], log

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -13,34 +14,57 @@ from controller.registry import build
 from sea_modules import ModuleGroup
 from sim.inprocess import pair
 from sim.mujoco.backend import MujocoBackend
-from sim.mujoco.mjcf import snake_mjcf
+from sim.mujoco import model as models
+from sim.mujoco.model import compile_model
 from sim.mujoco.worlds import parse_world_3d
-from sim.mujoco.mjcf import axes
+from sim.mujoco.snake_model import axes
 from sim.robots import SNAKE18
 from sim.server import SimulatedModules
 from tools.cli import main
 
 
 def test_the_snake_model_follows_the_spec():
-    model = mujoco.MjModel.from_xml_string(snake_mjcf())
+    model = compile_model(SNAKE18)
     n, L, r = SNAKE18.n_modules, SNAKE18.module_length, SNAKE18.module_diameter / 2
     assert model.nu == n and model.njnt == n + 1  # the free joint, then one hinge per module
     assert model.nsensor == 2 * n
     for i in range(n):
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{i}")
+        jid = model.joint(f"snake18/j{i}").id
         axis = model.jnt_axis[jid]
         assert np.allclose(axis, [0, 0, 1] if i % 2 == 0 else [0, 1, 0])  # alternating
         assert np.allclose(model.jnt_range[jid], [-math.pi / 2, math.pi / 2])  # radians
         assert model.actuator_trnid[i, 0] == jid and model.actuator_gear[i, 0] == 1.0
-        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"m{i}")
+        bid = model.body(f"snake18/m{i}").id
         assert model.body_mass[bid] == pytest.approx(SNAKE18.module_mass)
         if i:
             assert np.allclose(model.body_pos[bid], [-L, 0, 0])  # modules a length apart
-        gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"g{i}")
+        gid = model.geom(f"snake18/g{i}").id
         assert model.geom_size[gid, 0] == pytest.approx(r)
         # a capsule's half-length plus its radius: the module spans exactly L
         assert 2 * (model.geom_size[gid, 1] + r) == pytest.approx(L)
     assert np.array_equal(axes(4), [[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, 1, 0]])
+
+
+def test_the_robot_is_a_model_apart_from_its_scene():
+    """Each robot compiles alone, with no floor; on a world it keeps its parts under its
+    prefix, beside the world's floor and rocks, placed at the world's start; and the MJCF the
+    whole spec writes compiles back to the same model."""
+    alone = models.robot(SNAKE18).compile()
+    assert alone.nu == 18 and alone.ngeom == 19 and alone.nbody == 20  # cap, 18 modules
+    assert "floor" not in [alone.geom(g).name for g in range(alone.ngeom)]
+    world = parse_world_3d("rock")
+    whole = models.build(SNAKE18, world)
+    model = whole.compile()
+    assert model.ngeom == alone.ngeom + 1 + len(world.rocks)
+    head = model.body("snake18/head").id
+    assert np.allclose(model.body_pos[head], np.add(world.start, [0, 0, SNAKE18.module_diameter / 2]))
+    assert model.geom_friction[model.geom("floor").id, 0] == world.friction
+    again = mujoco.MjModel.from_xml_string(whole.to_xml())
+    assert (again.nbody, again.ngeom, again.nu, again.nsensor, again.nexclude) == (
+        model.nbody, model.ngeom, model.nu, model.nsensor, model.nexclude)
+    assert np.allclose(again.body_pos, model.body_pos, atol=1e-6)
+    with pytest.raises(ValueError, match="no 3-D model"):
+        models.robot(dataclasses.replace(SNAKE18, name="eel7"))
 
 
 def test_the_modules_report_the_torque_mujoco_applies():
@@ -97,14 +121,13 @@ def test_the_daemon_drives_the_3d_snake_deterministically(tmp_path, capsys):
 
 
 def test_the_hexapod_model_and_its_rising_platform():
-    from sim.mujoco.mjcf import hexapod_mjcf
     from sim.robots import HEXAPOD12
-    model = mujoco.MjModel.from_xml_string(hexapod_mjcf())
+    model = compile_model(HEXAPOD12)
     assert model.nu == 12 and model.nsensor == 24
     for leg in range(6):
         side = 1.0 if leg < 3 else -1.0  # legs 0-2 on the left
         for j in (2 * leg, 2 * leg + 1):  # proximal, distal: both pitch, foot-down positive
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"j{j}")
+            jid = model.joint(f"hexapod12/j{j}").id
             assert np.allclose(model.jnt_axis[jid], [-side, 0, 0])
     # standing in eq. (19)'s shape, A = 0.5 on every leg, the stiff stance is level; the
     # platform under the left feet then rolls it towards the right

@@ -22,6 +22,7 @@ from sea_modules.protocol import State, Status
 from sim.inprocess import pair
 from sim.server import SimulatedModules
 from tools.cli import main
+from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session
 from tools.mcaplog import read_messages
 
@@ -93,23 +94,23 @@ def test_a_controller_output_that_is_not_finite_is_a_safe_stop(tmp_path):
 def test_an_e_stop_survives_a_host_restart_until_an_operator_clears_it(tmp_path):
     modules = _embedded()
     host, sim = modules
-    first = run_session(Session(build("serpenoid"), sim="ideal", duration=1, ramp=0.2,
-                                modules=modules))
+    first = run_session(Session(build("serpenoid"), sim=Embedded("ideal", running=modules),
+                                duration=1, ramp=0.2))
     assert first["exit"] == 0
     with ModuleGroup(host, range(1, 19)) as operator:  # sea bus estop
         operator.estop(wait=True)
         operator.reset(wait=False)  # a reset does not release it either
         time.sleep(0.05)
     assert (sim.firmware.state == int(State.ESTOP)).all()
-    restarted = run_session(Session(build("serpenoid"), sim="ideal", duration=1, ramp=0.2,
-                                    modules=modules))
+    restarted = run_session(Session(build("serpenoid"), sim=Embedded("ideal", running=modules),
+                                    duration=1, ramp=0.2))
     assert restarted["exit"] == 1 and "ESTOP" in restarted["reason"]
     assert "sea bus clear" in restarted["reason"]
     assert (sim.firmware.state == int(State.ESTOP)).all()  # untouched by the new host
     with ModuleGroup(host, range(1, 19)) as operator:  # sea bus clear
         operator.clear()
-    again = run_session(Session(build("serpenoid"), sim="ideal", duration=1, ramp=0.2,
-                                modules=modules))
+    again = run_session(Session(build("serpenoid"), sim=Embedded("ideal", running=modules),
+                                duration=1, ramp=0.2))
     assert again["exit"] == 0
     host.shutdown()
 

@@ -31,6 +31,7 @@ from sim import worlds
 from sim.robots import ROBOTS
 from sim.server import SimulatedModules
 
+from .daemon.embedded import Embedded
 from .daemon.session import Session, run_session
 from .mcaplog import is_finished, read_messages
 
@@ -103,8 +104,8 @@ def soak(total: float = 3600.0, *, loss: float = 0.01, reboot_every: float = 600
             duration = max(1.0 / rate, remaining - 2 * ramp)
             log = out / f"session-{len(report.sessions):03d}.mcap"
             t_start = sim.backend.time
-            summary = run_session(Session(build(controller), sim=world, rate=rate,
-                                          duration=duration, ramp=ramp, modules=modules,
+            summary = run_session(Session(build(controller), sim=Embedded(world, running=modules),
+                                          rate=rate, duration=duration, ramp=ramp,
                                           log=str(log), can_log=can_log))
             summary["started_s"], summary["ended_s"] = t_start, sim.backend.time
             report.sessions.append(summary)

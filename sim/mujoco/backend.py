@@ -17,30 +17,24 @@ from ..ground_truth import GroundTruth
 from ..signals import Sensors
 from ..motor import SeaMotors
 from ..robots import SNAKE18, RobotSpec
-from .mjcf import SLAB_Z0, World3D, hexapod_mjcf, snake_mjcf
+from .model import compile_model, prefix
+from .scene import SLAB_Z0, World3D
 
 
 class MujocoBackend(PhysicsBackend, GroundTruth):
     def __init__(self, world: World3D | None = None, spec: RobotSpec = SNAKE18, *,
-                 servo_rate: float = 200.0, xml: str | None = None, initial_joints=None):
+                 servo_rate: float = 200.0, initial_joints=None):
         self.spec = spec
         self.n = spec.n_modules
         self.world = world or World3D("flat")
-        builder = {"snake18": snake_mjcf, "hexapod12": hexapod_mjcf}.get(spec.name)
-        if builder is None and xml is None:
-            raise ValueError(f"no 3-D model of {spec.name}")
-        if self.world.platform is not None and spec.name != "hexapod12":
-            raise ValueError("the rising platform is the hexapod's world")
-        self.xml = xml or builder(spec, self.world)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.model = compile_model(spec, self.world)
         self.data = mujoco.MjData(self.model)
         if self.model.nu != self.n:
             raise ValueError(f"the model has {self.model.nu} actuators, the robot {self.n} modules")
         self.physics_dt = float(self.model.opt.timestep)
         self.motors = SeaMotors(self.n, spring_k=spec.spring_k, servo_rate=servo_rate)
         self.k = self.motors.k
-        jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, f"j{i}")
-                for i in range(self.n)]
+        jids = [self.model.joint(f"{prefix(spec)}j{i}").id for i in range(self.n)]
         self._qadr = np.array([self.model.jnt_qposadr[j] for j in jids])
         self._vadr = np.array([self.model.jnt_dofadr[j] for j in jids])
         # each module's moving body, and the first geom on it (its centre: the module's)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..robots import SNAKE18, RobotSpec
-from .mjcf import Platform, Rock, World3D
+from .scene import Platform, Rock, World3D
 
 HELP = "flat | rock | rocks:SEED[:COUNT] | platform[:HEIGHT[:AT]]"
 

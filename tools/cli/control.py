@@ -30,6 +30,7 @@ from sea_modules.protocol.registers import register as find_register
 from sim import worlds
 from sim.progress import describe
 
+from ..daemon.embedded import Embedded
 from ..daemon.session import Session, default_watchdog_ms, run_session
 
 # the hexapod's default is fig9's hexapod-level: the per-leg hexapod-anti-compliant is unstable
@@ -151,13 +152,13 @@ def run(args: argparse.Namespace) -> int:
     if args.log:
         args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
     watchdog = args.watchdog_ms or default_watchdog_ms(args.rate)
-    session = Session(controller, args.robot, sim=args.sim, bus=args.bus, rate=args.rate,
+    sim = Embedded(args.sim, faults=faults, fault_seed=args.fault_seed) if args.sim else None
+    session = Session(controller, args.robot, sim=sim, bus=args.bus, rate=args.rate,
                       duration=args.duration, ramp=args.ramp, realtime=args.realtime,
                       lockstep=args.lockstep, lost_after=args.lost_after,
                       registers=module_registers(file_registers, args.set,
                                                  controller.n_joints, watchdog),
-                      log=args.log, can_log=not args.no_can_log, faults=faults,
-                      fault_seed=args.fault_seed)
+                      log=args.log, can_log=not args.no_can_log)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -4,6 +4,8 @@ physics per SYNC (paced by the loop's deadlines when --realtime)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from controller.interface import Controller
@@ -21,22 +23,40 @@ def standing_pose(robot: str, controller: Controller) -> np.ndarray | None:
     return controller.reset(0.0) if robot == "hexapod12" else None
 
 
-def embedded_modules(world: str, robot: str, controller: Controller, *, rate: float,
-                     pushes=(), world_options: dict | None = None, faults=(),
-                     fault_seed: int = 0):
+@dataclass
+class Embedded:
+    """The embedded simulator a session runs on: the world spec (sim.worlds), and what the run
+    puts in it. `running` is an embedded simulator that outlives the session instead, as
+    (host end, SimulatedModules) from sim.inprocess.pair: a host restart against the same
+    modules (bench/soak.py, the e-stop tests)."""
+
+    world: str
+    pushes: list = field(default_factory=list)  # sim.planar.Push, on a planar world
+    options: dict = field(default_factory=dict)  # to the world's backend: ground_friction,
+    #   initial_joints, ...
+    faults: list = field(default_factory=list)  # sim.faults.Fault, in the modules
+    fault_seed: int = 0
+    running: tuple | None = None
+
+
+def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate: float):
     """(the host's bus, the SimulatedModules, the world's ground truth or None for `ideal`)."""
+    if sim.running is not None:
+        bus, modules = sim.running
+        backend = modules.backend
+        return bus, modules, (backend if isinstance(backend, GroundTruth) else None)
     spec = ROBOTS[robot]
-    kind = worlds.kind(world)
-    if pushes and not kind.pushes:
-        raise ValueError(f"pushes need a planar world, not {world!r}")
-    options = dict(world_options or {})
+    kind = worlds.kind(sim.world)
+    if sim.pushes and not kind.pushes:
+        raise ValueError(f"pushes need a planar world, not {sim.world!r}")
+    options = dict(sim.options)
     pose = standing_pose(robot, controller)
     if pose is not None and kind.engine == "mujoco":
         options.setdefault("initial_joints", pose)
-    backend = worlds.build(world, spec, **options)
-    for push in pushes:
+    backend = worlds.build(sim.world, spec, **options)
+    for push in sim.pushes:
         backend.add_push(push)
-    bus, sim = pair(lambda end: SimulatedModules(end, spec, backend=backend, rate=rate,
-                                                 mode="lockstep", faults=list(faults),
-                                                 fault_seed=fault_seed))
-    return bus, sim, (backend if isinstance(backend, GroundTruth) else None)
+    bus, modules = pair(lambda end: SimulatedModules(end, spec, backend=backend, rate=rate,
+                                                     mode="lockstep", faults=list(sim.faults),
+                                                     fault_seed=sim.fault_seed))
+    return bus, modules, (backend if isinstance(backend, GroundTruth) else None)

@@ -1,6 +1,6 @@
 """One run of the daemon (`sea control`, and every experiment): discover the modules, configure
-and enable them, run `ControlLoop`, stop, and finish the log. `Session` holds a run's options;
-`run_session` runs it and returns the summary."""
+and enable them, run `ControlLoop`, stop, and finish the log. `Session` holds a run's options,
+`Hooks` what an experiment adds to them; `run_session` runs it and returns the summary."""
 
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from sim.progress import wave_period
 from ..mcaplog import McapLog
 from ..version import version
 from .capture import CanCapture
-from .embedded import embedded_modules
+from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
 from .notify import Notifier
 
@@ -38,12 +38,13 @@ def default_watchdog_ms(rate: float) -> float:
 
 @dataclass
 class Session:
-    """One run of the daemon, as `sea control` makes it from its options; experiments build
-    their own (pushes, an end condition, a controller with its constants)."""
+    """One run of the daemon, as `sea control` makes it from its options. `sim` is the embedded
+    simulator: a world spec, or an `Embedded` with pushes, faults or backend options; None
+    runs on `bus`."""
 
     controller: Controller
     robot: str = "snake18"
-    sim: str | None = None  # embedded simulator world, or None for `bus`
+    sim: Embedded | str | None = None
     bus: str | None = None
     rate: float = 100.0
     duration: float = 10.0
@@ -54,26 +55,32 @@ class Session:
     registers: dict = field(default_factory=dict)  # written before enabling (watchdog included)
     log: str | None = None
     can_log: bool = True
-    pushes: list = field(default_factory=list)  # sim.planar.Push, on the embedded planar world
-    until: Callable | None = None  # until(backend) -> reason or None, checked every 0.1 s
-    metadata: dict = field(default_factory=dict)  # extra MCAP metadata records
-    world_options: dict = field(default_factory=dict)  # to the planar backend: ground_friction,
-    #   initial_joints, ...
-    faults: list = field(default_factory=list)  # sim.faults.Fault, in the embedded modules
-    fault_seed: int = 0
-    # an embedded simulator that outlives the session, as (host end, SimulatedModules) from
-    # sim.inprocess.pair: a host restart against the same modules (bench/soak.py)
-    modules: tuple | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.sim, str):
+            self.sim = Embedded(self.sim)
 
     @property
     def mode(self) -> str:
         return "lockstep" if (self.sim and not self.realtime) or self.lockstep else "realtime"
 
 
-def run_session(s: Session, stop: threading.Event | None = None) -> dict:
+@dataclass
+class Hooks:
+    """What an experiment adds to a session: an end condition, checked every 0.1 s of the run
+    on the simulated world (`until(backend)` returns the reason to stop, or None), and extra
+    MCAP metadata records."""
+
+    until: Callable | None = None
+    metadata: dict = field(default_factory=dict)
+
+
+def run_session(s: Session, stop: threading.Event | None = None,
+                hooks: Hooks | None = None) -> dict:
     """Discover, configure, enable, run the loop, stop, finish the log: the daemon's run.
     Returns the summary; its "exit" is the command's exit code (0 done, 1 failed)."""
     stop = stop or threading.Event()
+    hooks = hooks or Hooks()
     if not s.registers:
         s.registers = {"watchdog_ms": default_watchdog_ms(s.rate)}
     bus, sim, backend = _modules(s)
@@ -82,15 +89,15 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
         # 5 ms by default: a whole period at 200 Hz. The loop shares the process with the
         # driver's receiver and the log writer, so ask sooner.
         sys.setswitchinterval(0.0005)
-    end = Ending(backend, s.until, stop)
-    log = McapLog(s.log, metadata=_metadata(s, backend)) if s.log else None
+    end = Ending(backend, hooks.until, stop)
+    log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata)) if s.log else None
     capture = None
     try:
         if log and s.can_log:
             capture = _Capture(log, bus, sim)
         return _run(s, bus, sim, backend, log, capture, end, stop)
     finally:
-        if sim is not None and s.modules is None:
+        if sim is not None and s.sim.running is None:
             bus.shutdown()
         elif capture is not None:
             capture.detach()
@@ -100,13 +107,8 @@ def run_session(s: Session, stop: threading.Event | None = None) -> dict:
 
 def _modules(s: Session):
     """(bus, simulated modules or None, ground truth or None) for the run."""
-    if s.modules is not None:  # an embedded simulator that outlives the session
-        bus, sim = s.modules
-        return bus, sim, (sim.backend if isinstance(sim.backend, GroundTruth) else None)
-    if s.sim:
-        return embedded_modules(s.sim, s.robot, s.controller, rate=s.rate, pushes=s.pushes,
-                                world_options=s.world_options, faults=s.faults,
-                                fault_seed=s.fault_seed)
+    if s.sim is not None:
+        return embedded_modules(s.sim, s.robot, s.controller, rate=s.rate)
     return s.bus, None, None
 
 
@@ -243,21 +245,22 @@ def _sink(log: McapLog | None, backend, rate: float, end: Ending):
     return sink
 
 
-def _metadata(s: Session, backend) -> dict:
+def _metadata(s: Session, backend, extra: dict) -> dict:
     controller = s.controller
     meta = {"run": {"command": shlex.join(sys.argv), "robot": s.robot,
-                    "controller": controller.name, "bus": s.bus or f"sim:{s.sim}",
+                    "controller": controller.name,
+                    "bus": s.bus or f"sim:{s.sim.world}",
                     "mode": s.mode, "rate": s.rate, "version": version(),
                     "parameters": " ".join(controller.names), "ramp": s.ramp,
                     "omega": getattr(controller, "omega", 0.0),
                     "registers": json.dumps(s.registers)},
             "controller": _constants(controller)}
-    if s.pushes:
-        meta["pushes"] = {"pushes": json.dumps([vars(p) for p in s.pushes])}
-    meta.update(s.metadata)
+    if s.sim is not None and s.sim.pushes:
+        meta["pushes"] = {"pushes": json.dumps([vars(p) for p in s.sim.pushes])}
+    meta.update(extra)
     world = backend.metadata() if backend is not None else {}
     if world:
-        meta["world"] = {"spec": s.sim, **world}
+        meta["world"] = {"spec": s.sim.world, **world}
     return meta
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from controller.registry import build
-from tools.daemon.session import Session, run_session
+from tools.daemon.embedded import Embedded
+from tools.daemon.session import Hooks, Session, run_session
 from tools.mcaplog import read_messages
 
 
@@ -20,10 +21,10 @@ def daemon_run(controller: str, constants: dict, world: str, duration: float, lo
     log unless asked for (they are a third of its size and add nothing to the figures)."""
     ctl = build(controller, constants)
     log.parent.mkdir(parents=True, exist_ok=True)
-    session = Session(ctl, robot=robot, sim=world, duration=duration, ramp=ramp, log=str(log),
-                      can_log=can_log, pushes=list(pushes), until=until,
-                      metadata=metadata or {}, world_options=world_options or {})
-    summary = run_session(session)
+    sim = Embedded(world, pushes=list(pushes), options=world_options or {})
+    session = Session(ctl, robot=robot, sim=sim, duration=duration, ramp=ramp, log=str(log),
+                      can_log=can_log)
+    summary = run_session(session, hooks=Hooks(until, metadata or {}))
     if summary["exit"] != 0:
         raise RuntimeError(f"{controller} on {world}: the daemon stopped: {summary['reason']}")
     return summary

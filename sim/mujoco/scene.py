@@ -1,0 +1,82 @@
+"""The 3-D worlds' scenery as a MuJoCo `MjSpec`, apart from any robot (as MuJoCo Menagerie
+keeps `scene.xml` apart from `robot.xml`): the physics options, a light, the floor, box rocks
+and the hexapod's rising platform. `model.py` attaches a robot to it.
+
+The floor's and the rocks' friction is the world's; the robot's skin has its own (its model's
+file). MuJoCo takes the larger of two geoms' coefficients for their contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+GROUND_FRICTION = 0.25  # the planar world's floor (docs/simulator.md)
+ROLLING = (0.005, 0.0001)  # torsional and rolling friction: MuJoCo's defaults
+TIMESTEP = 0.001  # s: 1 kHz physics
+SLAB_HALF = (0.3, 0.12, 0.05)  # m: the platform's half-sizes
+SLAB_Z0 = -SLAB_HALF[2]  # the platform's centre while its top is flush with the floor
+FLOOR_SIZE = (20.0, 20.0, 0.1)  # m: half-extents of the plane, as drawn
+
+
+@dataclass(frozen=True)
+class Rock:
+    """A box-shaped rock: centre (m), half-sizes (m), yaw (rad)."""
+
+    centre: tuple[float, float, float]
+    half: tuple[float, float, float]
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True)
+class Platform:
+    """A slab flush with the floor that rises by `height` m over `rise_time` s from `start` s
+    (a mocap body: it moves whatever stands on it); `friction` is its surface's."""
+
+    height: float = 0.03
+    start: float = 3.0
+    rise_time: float = 0.5
+    friction: float = 1.0
+
+    def z(self, t: float) -> float:
+        """The slab's top above the floor at time t."""
+        return self.height * min(1.0, max(0.0, (t - self.start) / self.rise_time))
+
+
+@dataclass(frozen=True)
+class World3D:
+    name: str
+    rocks: tuple[Rock, ...] = field(default_factory=tuple)
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where the robot's origin is placed
+    friction: float = GROUND_FRICTION
+    platform: Platform | None = None
+
+
+def friction(sliding: float) -> list[float]:
+    """A geom's friction triple: `sliding`, then MuJoCo's torsional and rolling defaults."""
+    return [sliding, *ROLLING]
+
+
+def scene(world: World3D, platform_y: float = 0.0) -> mujoco.MjSpec:
+    """The world's scenery; the platform, if any, is centred at `platform_y` across."""
+    spec = mujoco.MjSpec()
+    spec.modelname = world.name
+    spec.compiler.degree = False
+    spec.option.timestep = TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    top = spec.worldbody
+    top.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    top.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=list(FLOOR_SIZE),
+                 friction=friction(world.friction), rgba=[0.8, 0.8, 0.8, 1])
+    for i, rock in enumerate(world.rocks):
+        top.add_geom(name=f"rock{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(rock.centre),
+                     size=list(rock.half), quat=[np.cos(rock.yaw / 2), 0, 0, np.sin(rock.yaw / 2)],
+                     friction=friction(world.friction), rgba=[0.55, 0.5, 0.45, 1])
+    if world.platform is not None:
+        slab = top.add_body(name="platform", mocap=True, pos=[0, platform_y, SLAB_Z0])
+        slab.add_geom(name="slab", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(SLAB_HALF),
+                      friction=friction(world.platform.friction), rgba=[0.4, 0.6, 0.4, 1])
+    return spec
