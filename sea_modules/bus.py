@@ -18,6 +18,23 @@ import can
 _IFACE = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # Linux IFNAMSIZ is 16 with the NUL
 
 
+class BusUnavailable(OSError):
+    """A well-formed bus spec that this machine cannot open: no such interface, no kernel
+    support, a vendor library missing, no hub listening. The message names the cause and what
+    to do; the interface's own error is its `__cause__`."""
+
+
+# what to try when an interface's bus will not open
+_HINTS = {
+    "socketcan": "on a Linux host: modprobe vcan; ip link add vcan0 type vcan; ip link set vcan0 "
+                 "up (or bring up can0: ip link set can0 up type can bitrate 1000000)",
+    "remote": "is a hub running there? start one with `sea bus hub --port PORT`",
+    "pcan": "install PEAK's PCAN-Basic library (libpcanbasic) and plug the adapter in",
+    "kvaser": "install Kvaser's CANlib (linuxcan) and plug the adapter in",
+    "vector": "install Vector's XL driver library",
+}
+
+
 @dataclass(frozen=True)
 class BusSpec:
     interface: str
@@ -68,15 +85,20 @@ def parse_bus_spec(spec: str) -> BusSpec:
 def open_bus(spec: str, **kwargs) -> can.BusABC:
     """Open the python-can bus a spec names. Extra keyword arguments go to `can.Bus`.
 
-    A malformed spec raises ValueError; a well-formed one the system cannot open raises the
-    interface's own error (for socketcan on a kernel without AF_CAN, an OSError that says so).
+    A malformed spec raises ValueError; a well-formed one the system cannot open raises
+    `BusUnavailable` with the cause and a hint (the interface's own error chained to it).
     """
     parsed = parse_bus_spec(spec)
+    hint = _HINTS.get(parsed.interface, "is its driver installed and the adapter plugged in?")
     if parsed.interface == "socketcan" and not af_can_available():
-        raise OSError(
-            f"cannot open {spec!r}: this kernel has no AF_CAN sockets (SocketCAN). On a Linux "
-            "host: modprobe vcan; ip link add vcan0 type vcan; ip link set vcan0 up"
-        )
+        raise BusUnavailable(f"cannot open {spec}: this kernel has no AF_CAN sockets "
+                             f"(SocketCAN); {hint}")
     if parsed.interface == "virtual":
         kwargs.setdefault("receive_own_messages", False)
-    return can.Bus(interface=parsed.interface, channel=parsed.channel, **kwargs)
+    try:
+        return can.Bus(interface=parsed.interface, channel=parsed.channel, **kwargs)
+    except Exception as exc:  # each interface fails its own way: OSError, CanError, and
+        #   python-can's kvaser a NameError when CANlib is missing
+        cause = ("its vendor library did not load" if isinstance(exc, NameError) else
+                 getattr(exc, "strerror", None) or str(exc) or type(exc).__name__)
+        raise BusUnavailable(f"cannot open {spec}: {cause.rstrip('.')}; {hint}") from exc

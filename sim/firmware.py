@@ -34,7 +34,7 @@ class ModuleFirmware(Supervision, Reporting):
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
     def __init__(self, nodes: Sequence[int], backend: PhysicsBackend, send: Send,
-                 serial_base: int = 0x5EA00000, faults=None) -> None:
+                 serial_base: int = 0x5EA00000, faults=None, lockstep: bool = False) -> None:
         self.nodes = np.asarray(nodes, dtype=int)
         if len(self.nodes) != backend.n:
             raise ValueError(f"{len(self.nodes)} nodes for a backend of {backend.n} joints")
@@ -45,6 +45,7 @@ class ModuleFirmware(Supervision, Reporting):
         self._everyone = np.ones(self.n, dtype=bool)  # who hears a frame on a healthy bus
         self._everyone.flags.writeable = False
         self.serial = serial_base + self.nodes
+        self.clock = 1 if lockstep else 0  # the `clock` register: how this simulator is paced
         self._power_on(np.ones(self.n, dtype=bool), now=0.0)
         self._next_heartbeat = np.zeros(self.n)
         self.frames_invalid = np.zeros(self.n, dtype=np.int64)  # survives nothing: reset clears
@@ -77,6 +78,7 @@ class ModuleFirmware(Supervision, Reporting):
         for r in REGISTERS:
             self.config[r.name][mask] = float(r.default)
         self.config["serial_number"][:] = self.serial
+        self.config["clock"][:] = self.clock
         self.state[mask] = int(State.BOOT)
         self.fault[mask] = 0
         self.safe_watchdog[mask] = False

@@ -41,11 +41,16 @@ class SimulatedModules:
         self.mode, self.rate, self.period = mode, rate, 1.0 / rate
         self.physics_dt = physics_dt
         nodes = range(first_node, first_node + self.spec.n_modules)
+        for fault in faults:
+            stray = sorted(set(fault.nodes or ()) - set(nodes))
+            if stray:
+                raise ValueError(f"fault {fault.kind} names node(s) {stray}: the modules are "
+                                 f"nodes {nodes.start}..{nodes.stop - 1}")
         # faults (sim.faults) sit between the firmware and the bus
         self.faults = FaultInjector(faults, self._send, seed=fault_seed) if faults else None
         self.firmware = ModuleFirmware(nodes, self.backend,
                                        self.faults.send if self.faults else self._send,
-                                       faults=self.faults)
+                                       faults=self.faults, lockstep=mode == "lockstep")
         self.frames_sent = 0
         self.send_errors = 0
         self._stop = threading.Event()

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
+from collections import Counter
 import signal
 import socket
 import subprocess
@@ -57,12 +57,15 @@ def test_the_daemon_runs_the_embedded_snake_and_logs_it(tmp_path, capsys):
     assert summary["path_length_m"] > 0 and summary["measured_from_s"] == 0.5
     counts = topics(log)
     assert is_finished(log)
-    assert counts["/joints"] == counts["/shape"] == counts["/loop"] == 250
+    assert counts["/joints"] == counts["/shape"] == 250
+    phases = Counter(m["phase"] for topic, _, m in read_messages(log) if topic == "/loop")
+    assert phases == {"start": 1, "run": 250, "stop": 50}  # the pose read, control, ramp-out
     assert counts["/can"] > 0 and counts["/world"] > 0 and counts["/events"] == 2
     assert main(["log", "info", str(log), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["metadata"]["run"]["controller"] == "three-windows"
     assert info["loop"]["cycles"] == 250 and info["finished"]
+    assert info["loop"]["module_cycles"] == 18 * 301
 
 
 def test_sea_log_exports_plots_and_dumps(tmp_path, capsys):

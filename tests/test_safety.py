@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from controller.registry import build
 from sea_modules.bus import open_bus
@@ -225,7 +224,7 @@ def test_a_restarted_daemon_keeps_the_last_runs_log_and_takes_faults_from_the_co
     logs = sorted(tmp_path.glob("run-*Z.mcap"))
     assert len(logs) == 2 and str(logs[0]) == first["log"]
     assert main(["control", "--bus", "virtual:x", "--fault", "drop:1:0.1"]) == 2
-    assert "--fault are for the embedded simulator" in capsys.readouterr().err
+    assert "--fault is for the embedded simulator" in capsys.readouterr().err
 
 
 def test_sea_bus_estop_latches_every_module_and_clear_without_nodes_releases_them(capsys):

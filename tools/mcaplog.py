@@ -23,7 +23,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from mcap.records import Channel, Message, Metadata
+from mcap.records import Channel, Header, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -40,9 +40,13 @@ SCHEMAS = {
         "names": {"type": "array", "items": {"type": "string"}}, "sigma_0": _ARRAY,
         "sigma_d": _ARRAY, "force": _ARRAY, "projected": _ARRAY}},
     "/loop": {"title": "sea.Loop", "type": "object", "properties": {
-        "cycle": {"type": "integer"}, "execution": {"type": "number"},
-        "lateness": {"type": "number"}, "period": {"type": "number"},
-        "overruns": {"type": "integer"}, "missing": {"type": "integer"}}},
+        "cycle": {"type": "integer"},
+        "phase": {"type": "string", "description": "start, run (control) or stop (ramp-out)"},
+        "execution": {"type": "number"}, "lateness": {"type": "number"},
+        "period": {"type": "number"}, "realtime": {"type": "boolean"},
+        "skipped": {"type": "integer", "description": "periods skipped after this cycle"},
+        "missing": {"type": "integer", "description": "modules without usable feedback"},
+        "implausible": {"type": "integer"}, "limited": {"type": "integer"}}},
     "/events": {"title": "sea.Event", "type": "object", "properties": {
         "level": {"type": "string"}, "kind": {"type": "string"}, "text": {"type": "string"}}},
     "/can": {"title": "sea.CanFrames", "type": "object", "properties": {
@@ -83,6 +87,11 @@ class McapLog:
             raise ValueError(f"no channel {topic!r}; channels: {', '.join(self._channels)}")
         self._put((topic, t, message))
 
+    def add_metadata(self, name: str, data: dict) -> None:
+        """Queue a metadata record (MCAP allows them anywhere; `read_metadata` keeps the last
+        of a name)."""
+        self._put((None, name, {k: str(v) for k, v in data.items()}))
+
     def _put(self, item) -> None:
         """Queue an item. With BACKLOG items waiting, first wait until the writer has drained
         half of them; a dead writer is an error, not a hang."""
@@ -113,6 +122,9 @@ class McapLog:
                 if item is None:
                     return
                 topic, t, message = item
+                if topic is None:  # a metadata record: (None, name, data)
+                    w.add_metadata(t, message)
+                    continue
                 ns = int(round(t * 1e9))
                 if isinstance(message, list):  # raw /can frames (t, id, bytes): JSON here
                     message = {"frames": [[round(ft, 6), fid, data.hex()]
@@ -151,6 +163,14 @@ def _records(path: str | Path):
                 return
             except Exception:  # EndOfFile or a torn record: the file ends here
                 return
+
+
+def check_readable(path: str | Path) -> None:
+    """ValueError unless `path` is an MCAP file whose first record (its header) reads: a file
+    that is the magic followed by garbage is not a log, finished or not."""
+    first = next(_records(path), None)
+    if not isinstance(first, Header):
+        raise ValueError(f"{path}: not a readable MCAP log (nothing after its magic can be read)")
 
 
 def read_messages(path: str | Path) -> Iterator[tuple[str, float, dict]]:

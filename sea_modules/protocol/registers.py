@@ -58,6 +58,10 @@ REGISTERS: tuple[Register, ...] = (
     _reg(0x0002, "firmware_version", "u32", 1, "", 0, U32, 0x010000, False,
          "major << 16 | minor << 8 | patch"),
     _reg(0x0003, "protocol_version", "u32", 1, "", 0, 255, PROTOCOL_VERSION, False),
+    _reg(0x0004, "clock", "u32", 1, "", 0, 1, 0, False,
+         "0 own clock (hardware: the host keeps the rate), 1 lockstep (a simulator that steps "
+         "one control period per SYNC: the host waits for feedback)",
+         choices={0: "OWN", 1: "LOCKSTEP"}),
     _reg(0x0010, "spring_k", "i32", 1e-3, "N.m/rad", 0.1, 1000.0, 20.0,
          comment="series spring stiffness used for torque = k x deflection"),
     _reg(0x0011, "watchdog_ms", "u32", 1, "ms", 5, 10000, 50,

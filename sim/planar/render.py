@@ -3,6 +3,8 @@ animated GIF of a run (matplotlib, headless)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -80,8 +82,10 @@ def strip(out: str | Path, pegs: PegArray, frames: Sequence[Frame], panels: int 
     return _save(plt, fig, out, 100)
 
 
-def animate(out: str | Path, pegs: PegArray, frames: Sequence[Frame], fps: int = 10) -> Path:
-    """An animated GIF (Pillow, which matplotlib already needs)."""
+def animate(out: str | Path, pegs: PegArray, frames: Sequence[Frame], fps: int = 10,
+            progress: Callable[[int, int], None] | None = None) -> Path:
+    """An animated GIF (Pillow, which matplotlib already needs); `progress(done, total)` is
+    called as the frames are drawn."""
     if not frames:
         raise ValueError("no frames to draw")
     plt = _matplotlib()
@@ -95,6 +99,7 @@ def animate(out: str | Path, pegs: PegArray, frames: Sequence[Frame], fps: int =
         _limits(ax, pegs, frames)
 
     anim = FuncAnimation(fig, show, frames=len(frames))
-    anim.save(str(out), writer=PillowWriter(fps=fps))
+    anim.save(str(out), writer=PillowWriter(fps=fps),
+              progress_callback=(lambda i, n: progress(i + 1, n)) if progress else None)
     plt.close(fig)
     return Path(out)

@@ -9,6 +9,7 @@
     sea bus set-id --bus SPEC --serial 0x5EA00003 --node 20
                                          renumber a module, addressed by its serial (DISABLED)
     sea bus hub --port 54701             a virtual bus for other processes, on 127.0.0.1
+    sea bus dbc                          the installed DBC's path: cantools decode "$(sea bus dbc)"
 """
 
 from __future__ import annotations
@@ -27,13 +28,15 @@ from sea_modules.driver import ConfigError, DriverError, ModuleGroup, StateError
 from sea_modules.protocol import REGISTERS, InvalidFrame, Nmt, State
 from sea_modules.protocol.frames import classify
 
+from .errors import EnvironmentProblem
+
 ALL_NODES = range(1, 128)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bus", help="scan, dump, e-stop, clear, configure modules on a bus",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    bus_sub = p.add_subparsers(dest="bus_command", required=True)
+    bus_sub = p.add_subparsers(dest="bus_command", required=True, metavar="COMMAND")
 
     def with_bus(name: str, help_: str) -> argparse.ArgumentParser:
         q = bus_sub.add_parser(name, help=help_)
@@ -65,11 +68,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a module to clear (repeatable); default: every module heard")
     q.set_defaults(func=clear)
 
+    _register_admin(bus_sub, with_bus)
+
+
+def _register_admin(bus_sub, with_bus) -> None:
+    """The subcommands that change a module's set-up, and the tools beside the bus."""
     q = with_bus("config", "read or write a configuration register")
-    q.add_argument("action", choices=("get", "set"))
-    q.add_argument("--node", type=int, action="append", required=True)
-    q.add_argument("register", choices=[r.name for r in REGISTERS])
-    q.add_argument("value", nargs="?", type=float)
+    q.add_argument("action", choices=("get", "set"), help="get reads, set writes (DISABLED only)")
+    q.add_argument("--node", type=int, action="append", required=True,
+                   help="the module's node id (repeatable)")
+    q.add_argument("register", choices=[r.name for r in REGISTERS], metavar="REGISTER",
+                   help="one of: " + ", ".join(r.name for r in REGISTERS))
+    q.add_argument("value", nargs="?", type=float, help="with set: the value, in its unit")
     q.set_defaults(func=config)
 
     q = with_bus("set-id", "give the module with a serial number a new node id (only while "
@@ -81,14 +91,35 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="even when another module already answers at that id")
     q.set_defaults(func=set_id)
 
+    q = bus_sub.add_parser("dbc", help="print the path of the installed DBC (protocol v1, nodes "
+                           "1..32), for cantools: python -m cantools decode \"$(sea bus dbc)\"")
+    q.set_defaults(func=dbc)
+
     q = bus_sub.add_parser("hub", help="serve a virtual CAN bus to other processes "
                            "(python-can-remote's websocket server), on 127.0.0.1")
-    q.add_argument("--port", type=int, default=54701)
+    q.add_argument("--port", type=_port, default=54701,
+                   help="TCP port to serve on, 1..65535 (54701); 0 picks a free one")
     q.add_argument("--host", default="127.0.0.1",
                    help="address to listen on (default 127.0.0.1). Any other exposes the bus, "
                         "and so the robot, to that network: nothing on it is authenticated")
     q.add_argument("--channel", default="hub", help="name of the virtual bus behind it")
     q.set_defaults(func=hub)
+
+
+def dbc(args: argparse.Namespace) -> int:
+    from importlib.resources import files
+    path = files("sea_modules") / "sea_modules.dbc"
+    if not path.is_file():
+        raise EnvironmentProblem(f"the DBC is not installed at {path}: reinstall the package")
+    print(path)
+    return 0
+
+
+def _port(text: str) -> int:
+    port = int(text)
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"{text}: a TCP port is 0..65535")
+    return port
 
 
 def _emit(args: argparse.Namespace, data, text: str) -> None:
@@ -113,9 +144,12 @@ def scan(args: argparse.Namespace) -> int:
     lines += [f"{r['node']:>4}  {r['state']:<9} {r['fault']:<17} "
               f"{r['serial'] if r['serial'] is None else hex(r['serial']):>10}  "
               f"{r['firmware']:<9} {r['protocol']}" for r in rows]
+    if not rows:
+        raise EnvironmentProblem(f"no module answered on {args.bus} within {args.timeout:g} s: "
+                                 "are they powered, and is this their bus?")
     lines.append(f"{len(rows)} module(s)")
     _emit(args, rows, "\n".join(lines))
-    return 0 if rows else 1
+    return 0
 
 
 def dump(args: argparse.Namespace) -> int:
@@ -218,6 +252,9 @@ def estop(args: argparse.Namespace) -> int:
             pass  # reported below, node by node
         states = {n: s for n, s in group.states.items() if n in found}
     latched = [n for n, s in states.items() if s == State.ESTOP]
+    if not found:  # sent all the same: a module that did not answer the scan may still hear it
+        raise EnvironmentProblem(f"no module answered on {args.bus}: the e-stop was broadcast, "
+                                 "but no module was heard to latch it")
     _emit(args, {"latched": latched, "heard": sorted(found)},
           f"e-stop latched on {len(latched)} of {len(found)} module(s) heard")
     return 0 if len(latched) == len(found) else 1
@@ -233,8 +270,7 @@ def clear(args: argparse.Namespace) -> int:
             else:
                 nodes = sorted(group.discover(0.3, full=True).found)
                 if not nodes:
-                    print("sea bus clear: no module answered", file=sys.stderr)
-                    return 1
+                    raise EnvironmentProblem(f"no module answered on {args.bus}: nothing cleared")
                 group.nmt(Nmt.CLEAR, 0)
                 group.wait_for_state(State.DISABLED, nodes)
         except StateError as exc:

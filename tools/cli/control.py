@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
+import sys
 import threading
 import time
 
@@ -31,6 +33,7 @@ from sim import worlds
 from sim.progress import describe
 
 from ..daemon.embedded import Embedded
+from .bar import run_bar, wanted
 from ..daemon.session import Session, default_watchdog_ms, run_session
 
 # the hexapod's default is fig9's hexapod-level: the per-leg hexapod-anti-compliant is unstable
@@ -52,7 +55,8 @@ def options() -> argparse.ArgumentParser:
     where.add_argument("--bus", help="modules on this bus: socketcan:can0, remote:ws://127.0.0.1:P")
     where.add_argument("--sim", metavar="WORLD",
                        help="the embedded simulator's world: " + worlds.describe())
-    p.add_argument("--robot", choices=sorted(DEFAULT_CONTROLLER), default="snake18")
+    p.add_argument("--robot", choices=sorted(DEFAULT_CONTROLLER), default="snake18",
+                   help="the robot: snake18 (18-module snake) or hexapod12 (default snake18)")
     p.add_argument("--controller", default=None,
                    help=f"a name ({', '.join(available())}) or a TOML file")
     p.add_argument("--rate", type=float, default=100.0, help="control rate, Hz")
@@ -61,12 +65,19 @@ def options() -> argparse.ArgumentParser:
     p.add_argument("--ramp", type=float, default=2.0, help="ramp in and out, s")
     clock = p.add_mutually_exclusive_group()
     clock.add_argument("--realtime", action="store_true",
-                       help="with --sim: run the simulator and the loop on the wall clock")
+                       help="run the loop on the wall clock (with --sim, the simulator too). "
+                            "With --bus and neither flag, the modules' clock register decides: "
+                            "lockstep for `sea sim` in lockstep, realtime for hardware")
     clock.add_argument("--lockstep", action="store_true",
-                       help="with --bus: the modules are a lockstep simulator (wait for feedback)")
+                       help="with --bus: treat the modules as a lockstep simulator (wait for "
+                            "each cycle's feedback), whatever they announce")
     p.add_argument("--lost-after", type=int, default=None,
                    help="cycles without usable feedback that make a module lost (default: as "
                         "long as the modules' watchdog, at least 3: 5 at 100 Hz)")
+    p.add_argument("--max-overrun-fraction", type=float, default=0.05, metavar="F",
+                   help="the run fails (exit 1) when it skipped more than this fraction of its "
+                        "periods, or lacked usable feedback for more than this fraction of "
+                        "its module-cycles (0.05)")
     p.add_argument("--watchdog-ms", type=float, default=None,
                    help="the modules' watchdog (default: 50 ms or 5 periods, the longer)")
     p.add_argument("--set", action="append", default=[], metavar="REGISTER=VALUE",
@@ -82,6 +93,8 @@ def options() -> argparse.ArgumentParser:
                         "a restarted daemon does not overwrite the last run's log")
     p.add_argument("--no-can-log", action="store_true", help="leave raw frames out of the log")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none unless standard error is a terminal)")
     return p
 
 
@@ -140,40 +153,55 @@ def module_registers(from_file: dict, settings: list[str], n_modules: int,
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.rate > 0 or not args.duration > 0 or args.ramp < 0 or (
-            args.lost_after is not None and args.lost_after < 1):
-        raise ValueError("--rate and --duration must be positive, --ramp non-negative, "
+    if not 0 < args.rate < math.inf or not args.duration > 0 or not 0 <= args.ramp < math.inf \
+            or (args.lost_after is not None and args.lost_after < 1):
+        raise ValueError("--rate must be a positive number of Hz, --duration positive ('inf' "
+                         "runs until stopped), --ramp a non-negative number of seconds, "
                          "--lost-after at least 1")
-    if (args.realtime or args.fault) and not args.sim:
-        raise ValueError("--realtime and --fault are for the embedded simulator (--sim)")
+    if not 0 <= args.max_overrun_fraction <= 1:
+        raise ValueError("--max-overrun-fraction is a fraction, 0 to 1")
+    if args.watchdog_ms is not None and not 0 < args.watchdog_ms < math.inf:
+        raise ValueError(f"--watchdog-ms {args.watchdog_ms:g}: the modules' watchdog must be a "
+                         "positive number of milliseconds (the daemon never runs them without "
+                         "one)")
+    if args.fault and not args.sim:
+        raise ValueError("--fault is for the embedded simulator (--sim); `sea sim --fault` "
+                         "injects faults in simulated modules on a bus")
     from sim.faults import parse_fault
     faults = [parse_fault(text) for text in args.fault]
     controller, file_registers = load_controller(args.controller, args.robot)
     if args.log:
         args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
-    watchdog = args.watchdog_ms or default_watchdog_ms(args.rate)
+    watchdog = args.watchdog_ms if args.watchdog_ms is not None else default_watchdog_ms(args.rate)
     sim = Embedded(args.sim, faults=faults, fault_seed=args.fault_seed) if args.sim else None
     session = Session(controller, args.robot, sim=sim, bus=args.bus, rate=args.rate,
                       duration=args.duration, ramp=args.ramp, realtime=args.realtime,
                       lockstep=args.lockstep, lost_after=args.lost_after,
+                      max_overrun_fraction=args.max_overrun_fraction,
                       registers=module_registers(file_registers, args.set,
                                                  controller.n_joints, watchdog),
                       log=args.log, can_log=not args.no_can_log)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    summary = run_session(session, stop)
+    with run_bar(args.duration + 2 * args.ramp, wanted(args.quiet), "control"):
+        summary = run_session(session, stop)
     if args.json:
         print(json.dumps(summary))
     else:
-        _print(summary)
+        _print(summary, getattr(args, "prog", "control"))
     return summary["exit"]
 
 
-def _print(s: dict) -> None:
+def _print(s: dict, prog: str = "control") -> None:
+    if "loop" not in s:  # it never started: the reason is the whole story
+        print(f"sea {prog}: {s['reason']}", file=sys.stderr)
+        return
     loop = s["loop"]
-    print(f"sea control: {s['reason']} after {s['simulated_or_run_time_s']:.2f} s "
-          f"({s['wall_s']:.1f} s wall), {s['controller']} on {s['robot']}")
+    control = max(0.0, s["control_time_s"] - s["ramp_s"])
+    print(f"sea {prog}: {s['reason']} after {control:.2f} s of control "
+          f"({s['simulated_or_run_time_s']:.2f} s with the {s['ramp_s']:g} s ramps in and out, "
+          f"{s['wall_s']:.1f} s wall, {s['mode']}), {s['controller']} on {s['robot']}")
     if "cycles" in s:
         print("  " + describe(s))
     ex = loop["execution_us_p50"]

@@ -1,14 +1,22 @@
-"""`sea experiment NAME`: the paper's experiments in simulation (tools/experiments).
+"""`sea experiment NAME`: the paper's experiments in simulation (tools/experiments,
+docs/experiments.md).
 
     sea experiment fig2                       # Fig. 2: whole-body amplitude compliance
     sea experiment fig5                       # Fig. 5: three activation windows
     sea experiment calibrate --write          # section VI's friction offset, for fig10
     sea experiment fig10 --jobs 2             # Fig. 10: open loop + 6 controllers x 5 boards
     sea experiment fig10 --trials 1 --time 10 # a short variant
+    sea experiment fig6                       # Fig. 6: torsional compliance over a rock's edge
+    sea experiment fig7 --jobs 2              # Fig. 7: torsional windows over rock piles
     sea experiment fig9 --jobs 2              # Fig. 9: the hexapod on a rising platform
 
-Every run is the daemon driving the embedded simulated snake over CAN in lockstep. Each
-writes its MCAP logs, a results file (JSON and CSV) and a PNG figure under --out.
+Every run is the daemon driving an embedded simulated robot over CAN in lockstep. Each writes
+its MCAP logs, a results file (JSON and CSV) and a PNG figure under --out, and shows its
+progress in simulated seconds on a terminal.
+
+Exit code: 0 when every check the experiment makes holds (fig10, fig6, fig7 and calibrate
+report findings and make none), 1 when one fails. fig5 exits 1 today: 5 of its 7 checks pass,
+and the two that fail are where the simulation and the paper part (docs/experiments.md).
 """
 
 from __future__ import annotations
@@ -46,6 +54,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+# the physics each experiment runs on (the [sim] extra); every one draws with matplotlib
+ENGINES = {"fig6": ("mujoco",), "fig7": ("mujoco",), "fig9": ("mujoco",)}
+
 ONLY = {"trials": ("fig10", "fig7"), "seed": ("fig10", "fig7"),
         "time": ("fig10", "fig9", "fig6", "fig7"),
         "controllers": ("fig10",), "floor_friction": ("fig2", "fig5"), "cycles": ("calibrate",),
@@ -67,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--{option} must be at least 1, not {value}")
     if args.time is not None and not args.time > 2.0:
         raise ValueError(f"--time must be longer than the 2 s ramp-in, not {args.time:g}")
+    for engine in ENGINES.get(args.name, ("pymunk",)) + ("matplotlib",):
+        importlib.import_module(engine)  # an extra missing: one line now, not in each trial
     args.out = str(Path(args.out).resolve() / args.name)
     module = importlib.import_module(f"tools.experiments.{args.name}")
     if args.name == "fig10":

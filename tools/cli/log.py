@@ -5,7 +5,7 @@ that is still being written or was killed.
     sea log plot run.mcap --field /shape.sigma_d --field /loop.execution -o run.png
     sea log plot run.mcap --preset shape -o shape.png       # Fig. 2 / Fig. 5: sigma_d, F_sigma
     sea log export run.mcap --csv /joints -o joints.csv
-    sea log candump run.mcap | python -m cantools decode sea_modules/sea_modules.dbc
+    sea log candump run.mcap | python -m cantools decode "$(sea bus dbc)"
     sea log busload run.mcap --bitrate 1000000
     sea log recover killed.mcap -o fixed.mcap
     sea log render run.mcap -o run.gif                       # the planar world, GIF or PNG strip
@@ -26,65 +26,87 @@ from sea_modules.busload import frame_bits
 from sim.progress import describe, measure, wave_period
 from sim.robots import ROBOTS
 
-from ..mcaplog import is_finished, read_messages, read_metadata, recover
+from ..daemon.stats import LoopStats
+from .pictures import write_pictures
+from ..mcaplog import check_readable, is_finished, read_messages, read_metadata, recover
+
+
+LOG = "an MCAP run log (sea control --log)"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("log", help="inspect, plot, export and repair MCAP run logs",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    cmds = p.add_subparsers(dest="log_command", required=True, metavar="ACTION")
+    cmds = p.add_subparsers(dest="log_command", required=True, metavar="COMMAND")
     info = cmds.add_parser("info", help="channels, counts, rates, loop statistics, events")
-    info.add_argument("file")
-    info.add_argument("--json", action="store_true")
+    info.add_argument("file", help=LOG)
+    info.add_argument("--json", action="store_true", help="machine-readable output")
     info.set_defaults(func=cmd_info)
     plot = cmds.add_parser("plot", help="fields against time, as a PNG")
-    plot.add_argument("file")
+    plot.add_argument("file", help=LOG)
     plot.add_argument("--field", action="append", default=[],
                       help="TOPIC.FIELD, e.g. /shape.sigma_d (arrays plot one line per entry)")
     plot.add_argument("--preset", choices=["shape"], help="shape: sigma_d and F_sigma (Fig. 2/5)")
-    plot.add_argument("-o", "--output", required=True)
+    plot.add_argument("-o", "--output", required=True, metavar="FILE.png", help="the PNG to write")
     plot.set_defaults(func=cmd_plot)
     export = cmds.add_parser("export", help="one topic as CSV")
-    export.add_argument("file")
-    export.add_argument("--csv", required=True, metavar="TOPIC")
+    export.add_argument("file", help=LOG)
+    export.add_argument("--csv", required=True, metavar="TOPIC",
+                        help="the topic to export, e.g. /joints (one column per array entry)")
     export.add_argument("-o", "--output", help="default: standard output")
     export.set_defaults(func=cmd_export)
     dump = cmds.add_parser("candump", help="the raw frames, candump -L format")
-    dump.add_argument("file")
+    dump.add_argument("file", help=LOG)
     dump.add_argument("--interface", default="vcan0", help="interface name written on each line")
     dump.set_defaults(func=cmd_candump)
     load = cmds.add_parser("busload", help="bus utilisation per second, worst-case stuffing")
-    load.add_argument("file")
-    load.add_argument("--bitrate", type=float, default=1_000_000)
-    load.add_argument("--json", action="store_true")
+    load.add_argument("file", help=LOG)
+    load.add_argument("--bitrate", type=_bitrate, default=1_000_000,
+                      help="the bus's bit rate, bit/s (1000000)")
+    load.add_argument("--json", action="store_true", help="machine-readable output")
     load.set_defaults(func=cmd_busload)
     rec = cmds.add_parser("recover", help="rebuild a finished file from a killed one")
-    rec.add_argument("file")
-    rec.add_argument("-o", "--output", required=True)
+    rec.add_argument("file", help="the killed or unfinished log")
+    rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap",
+                     help="the finished log to write")
     rec.set_defaults(func=cmd_recover)
     ren = cmds.add_parser("render", help="the planar world over time: .gif, or a .png strip")
-    ren.add_argument("file")
-    ren.add_argument("-o", "--output", required=True)
+    ren.add_argument("file", help=LOG)
+    ren.add_argument("-o", "--output", required=True, metavar="FILE.gif|FILE.png",
+                     help="a GIF (every 5th /world sample) or a PNG strip")
     ren.add_argument("--world", help="the world spec, if the log does not name it (pegs:SEED...)")
     ren.set_defaults(func=cmd_render)
 
 
+def _bitrate(text: str) -> float:
+    value = float(text)
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: a bit rate is a positive number of bit/s")
+    return value
+
+
 def _check(path: str) -> Path:
+    """The log at `path`, or a ValueError saying why it is not one."""
     p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{path}: a folder, not a log (give one .mcap file)")
     if not p.is_file():
         raise ValueError(f"{path}: no such file")
-    if p.read_bytes()[:8] != b"\x89MCAP0\r\n":
-        raise ValueError(f"{path}: not an MCAP file")
+    with open(p, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise ValueError(f"{path}: not an MCAP file")
+    check_readable(p)
     return p
 
 
 # ---------------------------------------------------------------------- info
 def summarise(path: str) -> dict:
+    """What `sea log info` shows; its loop statistics are the daemon summary's, from the same
+    records (tools.daemon.loop.LoopStats)."""
     counts: Counter = Counter()
     first: dict[str, float] = {}
     last: dict[str, float] = {}
-    events, execution, lateness, missing, overruns = [], [], [], 0, 0
-    world_t, com = [], []
+    events, loop, world_t, com = [], [], [], []
     for topic, t, msg in read_messages(_check(path)):
         counts[topic] += 1
         first.setdefault(topic, t)
@@ -92,30 +114,21 @@ def summarise(path: str) -> dict:
         if topic == "/events":
             events.append({"t": round(t, 4), **msg})
         elif topic == "/loop":
-            execution.append(msg["execution"])
-            lateness.append(msg["lateness"])
-            missing += msg["missing"]
-            overruns = max(overruns, msg["overruns"])
+            loop.append(msg)
         elif topic == "/world":
             world_t.append(t)
             com.append(msg["com"])
-
-    def pct(xs, q):
-        return round(float(np.percentile(xs, q)) * 1e6, 1) if xs else None
-
     start = min(first.values(), default=0.0)
     end = max(last.values(), default=0.0)
     duration = end - start
+    stats = {k: (round(v, 1) if isinstance(v, float) else v)
+             for k, v in LoopStats.replay(loop).summary().items()}
     return {
         "file": str(path), "finished": is_finished(path), "duration_s": round(duration, 4),
         "channels": {topic: {"messages": counts[topic],
                              "rate_hz": round(counts[topic] / duration, 2) if duration > 0 else None}
                      for topic in sorted(counts)},
-        "loop": {"cycles": counts["/loop"], "execution_us_p50": pct(execution, 50),
-                 "execution_us_p99": pct(execution, 99), "lateness_us_p50": pct(lateness, 50),
-                 "lateness_us_p99": pct(lateness, 99), "overruns": overruns,
-                 "missing_feedback": missing},
-        "events": events, "metadata": (meta := read_metadata(path)),
+        "loop": stats, "events": events, "metadata": (meta := read_metadata(path)),
         "progress": log_progress(world_t, com, meta.get("run", {})),
     }
 
@@ -140,7 +153,8 @@ def cmd_info(args) -> int:
     run = s["metadata"].get("run", {})
     if run:
         print(f"  run: {run.get('controller')} on {run.get('robot')} via {run.get('bus')}, "
-              f"{run.get('mode')} at {run.get('rate')} Hz, version {run.get('version')}")
+              f"{s['metadata'].get('clock', {}).get('mode', run.get('mode'))} at "
+              f"{run.get('rate')} Hz, version {run.get('version')}")
     for topic, c in s["channels"].items():
         print(f"  {topic:10s} {c['messages']:8d} messages  {c['rate_hz'] or 0:8.1f} Hz")
     lp = s["loop"]
@@ -300,6 +314,7 @@ def cmd_recover(args) -> int:
 
 
 def cmd_render(args) -> int:
+    _check(args.file)
     from sim.planar import PegArray, render
     from sim.planar.worlds import parse_world
     meta = read_metadata(args.file).get("world")
@@ -315,9 +330,6 @@ def cmd_render(args) -> int:
     if not shots:
         raise ValueError(f"{args.file}: no /world messages (only the embedded planar simulator "
                          "writes them)")
-    if args.output.endswith(".gif"):
-        render.animate(args.output, pegs, shots[::5])
-    else:
-        render.strip(args.output, pegs, shots)
-    print(f"sea log: wrote {args.output}")
+    write_pictures(args.output, pegs, shots[::5] if args.output.endswith(".gif") else shots,
+                   "log render")
     return 0

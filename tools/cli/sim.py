@@ -18,6 +18,7 @@ from sim.robots import ROBOTS
 from sim.server import MODES, SimulatedModules
 
 from ..daemon.embedded import standing_pose
+from .pictures import write_pictures
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,9 +26,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__)
     p.add_argument("--bus", required=True,
                    help="bus spec: virtual:NAME, socketcan:vcan0, remote:ws://127.0.0.1:PORT")
-    p.add_argument("--robot", choices=sorted(ROBOTS), default="snake18")
+    p.add_argument("--robot", choices=sorted(ROBOTS), default="snake18",
+                   help="the robot to simulate (default snake18)")
     p.add_argument("--mode", choices=MODES, default="lockstep",
-                   help="lockstep: one control period of physics per SYNC; realtime: wall clock")
+                   help="lockstep: one control period of physics per SYNC, announced in the "
+                        "modules' clock register (sea control follows it); realtime: the wall "
+                        "clock")
     p.add_argument("--rate", type=float, default=100.0,
                    help="control rate in Hz (lockstep advances 1/rate per SYNC)")
     p.add_argument("--physics-dt", type=float, default=0.001, help="physics step, s")
@@ -189,8 +193,4 @@ def pictures(backend, args: argparse.Namespace) -> None:
         print(f"sea sim: snapshot {args.snapshot}", flush=True)
     if args.record:
         frames = backend.frames + [backend.frame()]
-        if args.record.endswith(".gif"):
-            render.animate(args.record, backend.world.pegs, frames)
-        else:
-            render.strip(args.record, backend.world.pegs, frames)
-        print(f"sea sim: recording {args.record} ({len(frames)} frames)", flush=True)
+        write_pictures(args.record, backend.world.pegs, frames, "sim")

@@ -36,13 +36,15 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from sea_modules.protocol.constants import Status
 
 from controller.interface import Controller
+
+from .stats import LoopStats
 
 TRIPPED = int(Status.FAULT | Status.ESTOP | Status.WATCHDOG)
 ENABLED = int(Status.ENABLED)
@@ -87,6 +89,10 @@ class LoopConfig:
     lockstep_timeout: float = 2.0  # s, lockstep: how long a feedback may take at all
     limits: Limits | None = None  # host-side setpoint and torque limits (None: none)
     implausible: float = 1.5  # torque beyond this x torque_limit is not believed
+    # a run that skipped more than this fraction of its periods, or lacked usable feedback for
+    # more than this fraction of its module-cycles, failed: it did not run the controller at
+    # its rate (`sea control --max-overrun-fraction`)
+    max_overrun_fraction: float = 0.05
 
     def check(self) -> None:
         if self.mode not in ("lockstep", "realtime"):
@@ -97,28 +103,9 @@ class LoopConfig:
             raise ValueError("duration must be positive and ramp non-negative")
         if self.lost_after < 1:
             raise ValueError(f"lost_after must be at least 1, not {self.lost_after}")
-
-
-@dataclass
-class LoopStats:
-    cycles: int = 0
-    overruns: int = 0  # periods skipped after a cycle ran late
-    missing_feedback: int = 0  # module-cycles without fresh feedback
-    implausible: int = 0  # module-cycles whose torque was beyond belief (then missing too)
-    limited: int = 0  # module-cycles whose setpoint the host clamped
-    period: list = field(default_factory=list)  # s, start to start (realtime)
-    execution: list = field(default_factory=list)  # s, start of cycle to setpoints computed
-    lateness: list = field(default_factory=list)  # s, start minus deadline (realtime)
-
-    def summary(self) -> dict:
-        def pct(xs, q):
-            return float(np.percentile(xs, q)) * 1e6 if xs else None
-        return {"cycles": self.cycles, "overruns": self.overruns,
-                "missing_feedback": self.missing_feedback, "implausible": self.implausible,
-                "limited": self.limited,
-                "execution_us_p50": pct(self.execution, 50), "execution_us_p99": pct(self.execution, 99),
-                "lateness_us_p50": pct(self.lateness, 50), "lateness_us_p99": pct(self.lateness, 99),
-                "period_us_p50": pct(self.period, 50), "period_us_p99": pct(self.period, 99)}
+        if not 0 <= self.max_overrun_fraction <= 1:
+            raise ValueError("max_overrun_fraction must be in 0..1, not "
+                             f"{self.max_overrun_fraction}")
 
 
 @dataclass
@@ -166,10 +153,10 @@ class ControlLoop:
             out = np.clip(out, self._sent - step, self._sent + step)
         changed = np.abs(out - setpoints) > 1e-12
         if changed.any():
-            if not self.stats.limited:
+            if not (self.stats.limited or self._tally["limited"]):
                 self.event("limited", f"setpoints of node(s) {self._nodes(changed)} clamped to "
                            "the modules' position or speed limits", level="warning")
-            self.stats.limited += int(changed.sum())
+            self._tally["limited"] += int(changed.sum())
         self._sent = out
         return out
 
@@ -177,6 +164,7 @@ class ControlLoop:
         return [self.group.nodes[i] for i in np.flatnonzero(mask)]
 
     def _cycle(self, setpoints: np.ndarray, limit: bool = True):
+        self._tally = {"missing": 0, "implausible": 0, "limited": 0}
         if limit:
             setpoints = self._limit(setpoints)
         fb = self.group.cycle(setpoints, timeout=self._timeout())
@@ -185,14 +173,14 @@ class ControlLoop:
         if lim is not None:
             wild = fb.fresh & (np.abs(fb.torque) > self.config.implausible * lim.torque_limit)
             if wild.any():
-                self.stats.implausible += int(wild.sum())
+                self._tally["implausible"] += int(wild.sum())
                 nodes = self._nodes(wild)
                 self.event("implausible", f"torque of node(s) {nodes} beyond "
                            f"{self.config.implausible:g} x torque_limit: not used",
                            level="warning", nodes=nodes)
                 usable = fb.fresh & ~wild
         missing = ~usable
-        self.stats.missing_feedback += int(missing.sum())
+        self._tally["missing"] = int(missing.sum())
         self._missing_run = np.where(missing, self._missing_run + 1, 0)
         self._torque = np.where(usable, fb.torque, self._torque)
         return fb
@@ -243,6 +231,7 @@ class ControlLoop:
                 setpoints = self._sent  # as limited and sent
                 failed = self._stopped_by(fb)
             if failed is not None:
+                self._count({"cycle": k, "phase": "stop"}, start)  # the cycle that stopped it
                 return failed
             skipped = 0
             if realtime:
@@ -251,19 +240,21 @@ class ControlLoop:
             theta_d = ctl.step(-self._torque, dt * (1 + skipped))
             done = time.perf_counter()
             self._record(k, fb, setpoints, start, done, deadline if realtime else None,
-                         last_start)
+                         last_start, skipped)
             last_start = start
             if skipped:
-                self.stats.overruns += skipped
                 self.event("overrun", f"cycle {k} ran {skipped} period(s) late", level="warning")
             k += 1 + skipped
             self.t = k * dt
-            self.stats.cycles += 1
             if self.on_alive and k % alive_every == 0:
                 self.on_alive()
         self._ramp_down(setpoints, realtime, t0, k)
         self.group.disable()
         self.event("stop", f"{reason}: ramped to straight and disabled")
+        failed = self.stats.verdict(c.max_overrun_fraction)
+        if failed:
+            self.event("rate", f"the run failed its rate: {failed}", level="error")
+            return LoopResult(False, failed, self.stats, self.t)
         return LoopResult(True, reason, self.stats, self.t)
 
     def _start(self) -> tuple[np.ndarray, np.ndarray]:
@@ -274,7 +265,9 @@ class ControlLoop:
         self._torque = np.zeros(n)
         self._sent = None  # the setpoints last sent, for the host's rate limit
         self.group.enable()
+        began = time.perf_counter()
         first = self._cycle(np.full(n, np.nan), limit=False)  # where the joints stand
+        self._count({"cycle": -1, "phase": "start", "modules": n}, began)
         start_pose = np.where(first.fresh, first.position, 0.0)
         self._sent = start_pose.copy()
         theta_d = ctl.reset(0.0)
@@ -310,13 +303,22 @@ class ControlLoop:
             return LoopResult(False, f"module(s) {tripped} tripped", self.stats, self.t)
         return None
 
-    def _record(self, k, fb, setpoints, start, done, deadline, last_start) -> None:
-        st, ctl, t = self.stats, self.controller, self.t
-        st.execution.append(done - start)
-        if deadline is not None:
-            st.lateness.append(start - deadline)
-            if last_start is not None:
-                st.period.append(start - last_start)
+    def _count(self, record: dict, began: float | None = None,
+               deadline: float | None = None) -> None:
+        """A cycle's /loop record, with this cycle's tally: into the stats and to the sink.
+        Records of the start and the ramp-out are timed here, from `began`."""
+        if "execution" not in record:
+            record.update(execution=time.perf_counter() - began if began else 0.0,
+                          realtime=deadline is not None,
+                          lateness=began - deadline if deadline is not None else 0.0,
+                          period=0.0, skipped=0)
+        record.update(self._tally)
+        self._tally = {"missing": 0, "implausible": 0, "limited": 0}
+        self.stats.add(record, len(self.group.nodes))
+        self.sink("/loop", self.t, record)
+
+    def _record(self, k, fb, setpoints, start, done, deadline, last_start, skipped) -> None:
+        ctl, t = self.controller, self.t
         self.sink("/joints", t, {"setpoint": setpoints.tolist(), "position": fb.position.tolist(),
                                  "deflection": fb.deflection.tolist(),
                                  "torque": fb.torque.tolist(), "status": fb.status.tolist(),
@@ -324,19 +326,23 @@ class ControlLoop:
         self.sink("/shape", t, {"names": list(ctl.names), "sigma_0": ctl.sigma_0.tolist(),
                                 "sigma_d": ctl.sigma_d.tolist(), "force": ctl.force.tolist(),
                                 "projected": ctl.projected.tolist()})
-        self.sink("/loop", t, {"cycle": k, "execution": done - start,
-                               "lateness": (start - deadline) if deadline is not None else 0.0,
-                               "period": (start - last_start) if last_start is not None else 0.0,
-                               "overruns": st.overruns, "missing": int((~fb.fresh).sum())})
+        self._count({"cycle": k, "phase": "run", "execution": done - start,
+                     "realtime": deadline is not None,
+                     "lateness": (start - deadline) if deadline is not None else 0.0,
+                     "period": (start - last_start) if last_start is not None else 0.0,
+                     "skipped": skipped})
 
     def _ramp_down(self, setpoints: np.ndarray, realtime: bool, t0: float, k: int) -> None:
         """Blend the setpoints to straight over `ramp`, still watching the feedback."""
         c, dt = self.config, self.dt
         steps = int(round(c.ramp * c.rate))
         for i in range(1, steps + 1):
+            deadline = t0 + (k + i) * dt if realtime else None
             if realtime:
-                sleep_until(t0 + (k + i) * dt)
+                sleep_until(deadline)
+            began = time.perf_counter()
             self._cycle((1.0 - i / steps) * setpoints)
+            self._count({"cycle": k + i - 1, "phase": "stop"}, began, deadline)
             self.t += dt
             if self._lost():
                 self.event("lost", f"no feedback from node(s) {self._lost()} while stopping",

@@ -18,9 +18,8 @@ import numpy as np
 from controller.interface import Controller
 from sea_modules import ModuleGroup
 from sea_modules.bus import open_bus
-from sea_modules.driver import DriverError, StateError
-from sea_modules.protocol import State
-from sim.ground_truth import GroundTruth
+from sea_modules.driver import ConfigError, DiscoveryError, DriverError, StateError
+from sea_modules.protocol import ConfigStatus, State
 from sim.progress import wave_period
 
 from ..mcaplog import McapLog
@@ -29,6 +28,7 @@ from .capture import CanCapture
 from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
 from .notify import Notifier
+from .progress import Ticker
 
 
 def default_watchdog_ms(rate: float) -> float:
@@ -49,9 +49,10 @@ class Session:
     rate: float = 100.0
     duration: float = 10.0
     ramp: float = 2.0
-    realtime: bool = False
-    lockstep: bool = False  # with bus: the far side is a lockstep simulator
+    realtime: bool = False  # run on the wall clock (the embedded simulator too)
+    lockstep: bool = False  # with bus: the far side is a lockstep simulator, whatever it says
     lost_after: int | None = None  # None: tools.daemon.loop.default_lost_after
+    max_overrun_fraction: float = 0.05  # beyond it, skipped periods or missing feedback fail
     registers: dict = field(default_factory=dict)  # written before enabling (watchdog included)
     log: str | None = None
     can_log: bool = True
@@ -61,8 +62,12 @@ class Session:
             self.sim = Embedded(self.sim)
 
     @property
-    def mode(self) -> str:
-        return "lockstep" if (self.sim and not self.realtime) or self.lockstep else "realtime"
+    def mode(self) -> str | None:
+        """lockstep or realtime; None on a bus without either flag: then the modules' `clock`
+        register decides (a lockstep simulator says so, hardware runs on its own clock)."""
+        if self.realtime:
+            return "realtime"
+        return "lockstep" if self.sim or self.lockstep else None
 
 
 @dataclass
@@ -78,7 +83,8 @@ class Hooks:
 def run_session(s: Session, stop: threading.Event | None = None,
                 hooks: Hooks | None = None) -> dict:
     """Discover, configure, enable, run the loop, stop, finish the log: the daemon's run.
-    Returns the summary; its "exit" is the command's exit code (0 done, 1 failed)."""
+    Returns the summary; its "exit" is the command's exit code (0 done, 1 failed, 3 modules
+    missing at discovery). A bus that cannot be opened raises BusUnavailable."""
     stop = stop or threading.Event()
     hooks = hooks or Hooks()
     if not s.registers:
@@ -90,14 +96,15 @@ def run_session(s: Session, stop: threading.Event | None = None,
         # driver's receiver and the log writer, so ask sooner.
         sys.setswitchinterval(0.0005)
     end = Ending(backend, hooks.until, stop)
-    log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata)) if s.log else None
-    capture = None
-    try:
+    log = capture = None
+    try:  # the bus is open first: one that will not open leaves no log behind
+        log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata)) if s.log else None
         if log and s.can_log:
-            capture = _Capture(log, bus, sim)
+            capture = _Capture(log, bus, sim, s.bus)
         return _run(s, bus, sim, backend, log, capture, end, stop)
     finally:
-        if sim is not None and s.sim.running is None:
+        outlives = s.sim is not None and s.sim.running is not None
+        if not outlives:
             bus.shutdown()
         elif capture is not None:
             capture.detach()
@@ -106,24 +113,24 @@ def run_session(s: Session, stop: threading.Event | None = None,
 
 
 def _modules(s: Session):
-    """(bus, simulated modules or None, ground truth or None) for the run."""
+    """(the open bus, simulated modules or None, ground truth or None) for the run."""
     if s.sim is not None:
         return embedded_modules(s.sim, s.robot, s.controller, rate=s.rate)
-    return s.bus, None, None
+    return open_bus(s.bus), None, None
 
 
 class _Capture:
     """Raw frames into the log from whichever bus the run uses: the in-process bus's taps, or
     a second connection to the bus with a python-can Notifier."""
 
-    def __init__(self, log: McapLog, bus, sim):
+    def __init__(self, log: McapLog, bus, sim, spec: str | None):
         self.loop: ControlLoop | None = None
         self.capture = CanCapture(log, lambda: self.loop.t if self.loop else 0.0)
         self.bus, self.listener, self.notifier = bus, None, None
         if sim is not None:
             bus.taps.append(self.capture.on_message_received)
         else:
-            self.listener = open_bus(bus)
+            self.listener = open_bus(spec)
             self.notifier = can.Notifier(self.listener, [self.capture])
 
     def stop(self) -> None:
@@ -139,30 +146,43 @@ class _Capture:
 
 def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
     """The run on open modules: setup, the loop, the summary."""
-    lockstep = s.mode == "lockstep"
     notify = Notifier()
     group = ModuleGroup(bus, range(1, s.controller.n_joints + 1),
-                        feedback_timeout=2.0 if lockstep else 0.8 / s.rate)
+                        feedback_timeout=2.0 if s.mode == "lockstep" else 0.8 / s.rate)
     try:
         try:
             limits = _setup(group, s.registers)
-        except DriverError as exc:  # missing modules, modules not DISABLED (an e-stop
-            #   latched, a fault), or a register a module refused
-            print(f"sea control: {exc}", file=sys.stderr)
+            mode = s.mode or announced_clock(group)
+        except DriverError as exc:  # missing modules (the environment: exit 3), modules not
+            #   DISABLED (an e-stop latched, a fault) or a register a module refused (exit 1)
             if log:
                 log.write("/events", 0.0, {"level": "error", "kind": "setup", "text": str(exc)})
-            return {"exit": 1, "ok": False, "reason": f"setup: {exc}", "log": s.log,
+            missing = isinstance(exc, DiscoveryError)
+            hint = (f"; are they powered, on this bus, at these node ids? `sea bus scan --bus "
+                    f"{s.bus}` lists what answers" if missing and s.bus else "")
+            return {"exit": 3 if missing else 1, "ok": False,
+                    "reason": f"setup: {exc}{hint}", "log": s.log,
                     "driver": _driver_counts(group.counters())}
         lost_after = s.lost_after or default_lost_after(
             s.rate, float(s.registers.get("watchdog_ms", default_watchdog_ms(s.rate))))
-        config = LoopConfig(rate=s.rate, mode=s.mode, duration=s.duration, ramp=s.ramp,
-                            lost_after=lost_after, limits=limits)
-        loop = ControlLoop(group, s.controller, config, sink=_sink(log, backend, s.rate, end),
+        group.feedback_timeout = 2.0 if mode == "lockstep" else 0.8 / s.rate
+        if log:
+            log.add_metadata("clock", {"mode": mode, "from": "options" if s.mode else
+                                       "the modules' clock register"})
+        config = LoopConfig(rate=s.rate, mode=mode, duration=s.duration, ramp=s.ramp,
+                            lost_after=lost_after, limits=limits,
+                            max_overrun_fraction=s.max_overrun_fraction)
+        ticker = Ticker(s.rate)
+        loop = ControlLoop(group, s.controller, config,
+                           sink=_sink(log, backend, s.rate, end, ticker),
                            on_ready=notify.ready, on_alive=notify.alive)
         if capture is not None:
             capture.loop = loop
         t_wall = time.perf_counter()
-        result = loop.run(stop)
+        try:
+            result = loop.run(stop)
+        finally:
+            ticker.finish()
         wall = time.perf_counter() - t_wall
         counters = group.counters()
     finally:
@@ -171,7 +191,7 @@ def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
             capture.stop()
         group.close()
     summary = _summary(s, s.controller, result, wall, backend, end)
-    summary.update(exit=0 if result.ok else 1, lost_after=lost_after,
+    summary.update(exit=0 if result.ok else 1, lost_after=lost_after, mode=mode,
                    driver=_driver_counts(counters))
     if sim is not None and sim.faults is not None:
         summary["faults"] = {k: v for k, v in sim.faults.counts.items() if v}
@@ -187,6 +207,22 @@ def _setup(group: ModuleGroup, registers: dict) -> Limits:
     _check_ready(group)
     group.configure(registers)
     return Limits.read(group)
+
+
+def announced_clock(group: ModuleGroup) -> str:
+    """"lockstep" when every module's `clock` register says it is a lockstep simulator,
+    "realtime" when every one runs on its own clock (hardware, or firmware older than the
+    register, which refuses it as unknown)."""
+    try:
+        clocks = set(group.read_all("clock").values())
+    except ConfigError as exc:
+        if exc.status == ConfigStatus.UNKNOWN_REGISTER:
+            return "realtime"
+        raise
+    if len(clocks) > 1:
+        raise DriverError("the modules disagree on their clock register (some lockstep "
+                          "simulators, some not): give --lockstep or --realtime")
+    return "lockstep" if clocks == {1.0} else "realtime"
 
 
 def _driver_counts(counters) -> dict:
@@ -228,18 +264,21 @@ class Ending:
                     self.stop.set()
 
 
-def _sink(log: McapLog | None, backend, rate: float, end: Ending):
+def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker):
     """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz; and the
     run's end watch. The loop sends /loop only for control cycles, not for the ramp-out."""
     every = max(1, int(round(rate / 10)))
 
     def sink(topic: str, t: float, message: dict) -> None:
-        if topic == "/loop":  # t is the cycle's start: control has lasted to its end
+        run = topic == "/loop" and message["phase"] == "run"
+        if topic == "/loop":
+            ticker.record(message)
+        if run:  # t is the cycle's start: control has lasted to its end
             end.control_cycle(t + 1.0 / rate, message["cycle"], every)
         if log is None:
             return
         log.write(topic, t, message)
-        if backend is not None and topic == "/loop" and message["cycle"] % every == 0:
+        if backend is not None and run and message["cycle"] % every == 0:
             log.write("/world", t, {"modules": backend.module_positions().round(5).tolist(),
                                     "com": backend.centre_of_mass().round(5).tolist()})
     return sink
@@ -250,7 +289,8 @@ def _metadata(s: Session, backend, extra: dict) -> dict:
     meta = {"run": {"command": shlex.join(sys.argv), "robot": s.robot,
                     "controller": controller.name,
                     "bus": s.bus or f"sim:{s.sim.world}",
-                    "mode": s.mode, "rate": s.rate, "version": version(),
+                    "mode": s.mode or "as the modules' clock register says",
+                    "rate": s.rate, "version": version(),
                     "parameters": " ".join(controller.names), "ramp": s.ramp,
                     "omega": getattr(controller, "omega", 0.0),
                     "registers": json.dumps(s.registers)},
@@ -277,7 +317,7 @@ def _summary(s: Session, controller, result: LoopResult, wall: float, backend,
              end: Ending) -> dict:
     out = {"ok": result.ok, "reason": end.reason or result.reason, "controller": controller.name,
            "robot": s.robot, "simulated_or_run_time_s": round(result.sim_time, 4),
-           "control_time_s": round(end.time, 4), "wall_s": round(wall, 3),
+           "control_time_s": round(end.time, 4), "ramp_s": s.ramp, "wall_s": round(wall, 3),
            "loop": result.stats.summary(), "log": s.log}
     if backend is not None:
         out.update(_movement(backend, controller, s.ramp, end.path_len))

@@ -53,8 +53,9 @@ def compliant_mask(controller: str) -> np.ndarray:
 
 
 def trials(opts) -> list[Trial]:
-    return [Trial("calibrate", c, {"controller": c, "cycles": opts.cycles or CYCLES},
-                  str(opts.out)) for c in CONTROLLERS]
+    cycles = opts.cycles or CYCLES
+    return [Trial("calibrate", c, {"controller": c, "cycles": cycles}, str(opts.out),
+                  seconds=_span(1.0, cycles)[1] + RAMP) for c in CONTROLLERS]
 
 
 def _span(omega: float, cycles: int) -> tuple[float, float]:

@@ -82,10 +82,10 @@ def trials(opts) -> list[Trial]:
     seed = SEED if opts.seed is None else opts.seed
     names = controllers(opts)
     boards = [Trial("fig10", f"{c}/seed{s}", {"controller": c, "seed": s, "time": time},
-                    str(opts.out))
+                    str(opts.out), seconds=time + RAMP)
               for s in range(seed, seed + (opts.trials or 5)) for c in names]
     drift = [Trial("fig10", f"{c}/free", {"controller": c, "seed": None, "time": time},
-                   str(opts.out)) for c in names]
+                   str(opts.out), seconds=time + RAMP) for c in names]
     return boards + drift
 
 

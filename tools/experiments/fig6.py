@@ -24,7 +24,8 @@ END = 10.0
 
 
 def trials(opts) -> list[Trial]:
-    return [Trial("fig6", name, {"end": opts.time or END}, str(opts.out)) for name in RUNS]
+    end = opts.time or END
+    return [Trial("fig6", name, {"end": end}, str(opts.out), seconds=end) for name in RUNS]
 
 
 def _contacts(backend) -> tuple[float, int, int]:

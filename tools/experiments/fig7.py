@@ -28,7 +28,8 @@ SEED, TIME = 2000, 60.0
 def trials(opts) -> list[Trial]:
     seed = SEED if opts.seed is None else opts.seed
     return [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
-                                           "time": opts.time or TIME}, str(opts.out))
+                                           "time": opts.time or TIME}, str(opts.out),
+                  seconds=opts.time or TIME)
             for s in range(seed, seed + (opts.trials or 5)) for c in CONTROLLERS]
 
 

@@ -65,7 +65,8 @@ def gravity_feed_forward(name: str, out: Path, rise_at: float) -> list[float]:
 def trials(opts) -> list[Trial]:
     end = opts.time or END
     rise = min(RISE_AT, end / 3)
-    return [Trial("fig9", name, {"end": end, "rise_at": rise}, str(opts.out)) for name in RUNS]
+    return [Trial("fig9", name, {"end": end, "rise_at": rise}, str(opts.out), seconds=end)
+            for name in RUNS]
 
 
 def run(trial: Trial) -> dict:

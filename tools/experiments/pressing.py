@@ -136,7 +136,8 @@ class PressingExperiment:
     def trials(self, opts) -> list[Trial]:
         mu = getattr(opts, "floor_friction", None)
         return [Trial(self.name, self.name,
-                      {"floor_friction": FLOOR_FRICTION if mu is None else mu}, str(opts.out))]
+                      {"floor_friction": FLOOR_FRICTION if mu is None else mu}, str(opts.out),
+                      seconds=SETTLE + self.end + RAMP)]
 
     def run(self, trial: Trial) -> dict:
         out = Path(trial.out)

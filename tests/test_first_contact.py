@@ -1,0 +1,213 @@
+"""What a new user meets first: every expected failure is one line and an exit code of its
+class (tools/cli/errors.py), statuses tell the truth, and the README's hub recipe runs as
+written."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from controller.registry import build
+from tools.daemon.session import Session, run_session
+from tools.daemon.stats import LoopStats
+from tools.mcaplog import read_messages
+
+ROOT = Path(__file__).resolve().parents[1]
+SEA = [sys.executable, "-m", "tools.cli"]
+USAGE, ENVIRONMENT = 2, 3
+
+
+def sea(*args: str, cwd: Path, timeout: float = 60) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([*SEA, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.fixture(scope="module")
+def run_log(tmp_path_factory) -> Path:
+    """A short real log (the embedded planar world, so `render` has a world to draw)."""
+    folder = tmp_path_factory.mktemp("log")
+    done = sea("control", "--sim", "free", "--duration", "0.5", "--ramp", "0.1",
+               "--log", "run.mcap", cwd=folder)
+    assert done.returncode == 0, done.stderr
+    return folder / "run.mcap"
+
+
+@pytest.fixture()
+def busy_port():
+    """A port something already listens on."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        yield s.getsockname()[1]
+
+
+def _rows(log: Path, port: int) -> list[tuple[tuple[str, ...], int, str]]:
+    """(arguments, exit code, words the message must hold): the first-contact table."""
+    nowhere = "remote:ws://127.0.0.1:1"
+    missing = "no-such-folder"
+    return [
+        (("control", "--bus", "virtual:nobody", "--duration", "1"), ENVIRONMENT,
+         "0 module(s) answered"),
+        (("control", "--bus", nowhere, "--duration", "1"), ENVIRONMENT, "sea bus hub"),
+        (("bus", "scan", "--bus", nowhere), ENVIRONMENT, "sea bus hub"),
+        (("control", "--bus", "socketcan:seanone0"), ENVIRONMENT, "cannot open socketcan"),
+        (("bus", "scan", "--bus", "socketcan:seanone0"), ENVIRONMENT, "cannot open socketcan"),
+        (("sim", "--bus", "socketcan:seanone0"), ENVIRONMENT, "cannot open socketcan"),
+        (("bus", "scan", "--bus", "pcan:PCAN_USBBUS1"), ENVIRONMENT, "PCAN-Basic"),
+        (("bus", "scan", "--bus", "kvaser:0"), ENVIRONMENT, "CANlib"),
+        (("control", "--sim", "ideal", "--rate", "inf"), USAGE, "--rate"),
+        (("log", "busload", str(log), "--bitrate", "0"), USAGE, "bit rate"),
+        (("control", "--sim", "ideal", "--log", f"{missing}/run.mcap"), ENVIRONMENT,
+         "does not exist"),
+        (("log", "plot", str(log), "--preset", "shape", "-o", f"{missing}/a.png"), ENVIRONMENT,
+         "does not exist"),
+        (("log", "export", str(log), "--csv", "/joints", "-o", f"{missing}/a.csv"),
+         ENVIRONMENT, "does not exist"),
+        (("log", "recover", str(log), "-o", f"{missing}/a.mcap"), ENVIRONMENT,
+         "does not exist"),
+        (("log", "render", str(log), "-o", f"{missing}/a.gif"), ENVIRONMENT, "does not exist"),
+        (("log", "render", "missing.mcap", "-o", "a.gif"), USAGE, "no such file"),
+        (("bus", "hub", "--port", str(port)), ENVIRONMENT, "port"),
+        (("bus", "hub", "--port", "99999"), USAGE, "0..65535"),
+    ]
+
+
+def test_every_first_contact_failure_is_one_line_and_its_exit_code(run_log, busy_port, tmp_path):
+    failed = []
+    for args, code, words in _rows(run_log, busy_port):
+        done = sea(*args, cwd=tmp_path)
+        lines = done.stderr.strip().splitlines()
+        if lines and lines[0].startswith("usage: "):  # argparse's own form for a bad value
+            lines = lines[1:]
+        err = "\n".join(lines)
+        if (done.returncode != code or "Traceback" in done.stderr or len(lines) != 1
+                or not err.startswith("sea ") or words not in err):
+            failed.append(f"sea {' '.join(args)}: exit {done.returncode} (want {code}): {err!r}")
+    assert failed == []
+    assert not (tmp_path / "run.mcap").exists()  # the bus that would not open left no log
+
+
+def test_debug_shows_the_traceback_behind_the_message(tmp_path):
+    done = sea("--debug", "bus", "scan", "--bus", "remote:ws://127.0.0.1:1", cwd=tmp_path)
+    assert done.returncode == ENVIRONMENT
+    assert "Traceback" in done.stderr and "ConnectionRefusedError" in done.stderr
+    assert done.stderr.strip().splitlines()[-1].startswith("sea bus scan: cannot open")
+
+
+class Slow:
+    """A real controller that takes 25 ms a step: at 100 Hz every cycle overruns."""
+
+    def __init__(self):
+        self.inner = build("serpenoid")
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def step(self, tau_ext, dt):
+        time.sleep(0.025)
+        return self.inner.step(tau_ext, dt)
+
+
+def test_a_realtime_run_that_overran_fails_and_the_log_counts_what_the_summary_does(tmp_path):
+    log = tmp_path / "slow.mcap"
+    summary = run_session(Session(Slow(), sim="ideal", realtime=True, duration=1.0, ramp=0.2,
+                                  log=str(log), can_log=False))
+    assert summary["exit"] == 1 and summary["reason"].startswith("overran")
+    assert "--max-overrun-fraction" in summary["reason"]
+    loop = summary["loop"]
+    assert loop["overruns"] >= loop["cycles"]  # each 25 ms step skipped two 10 ms periods
+    replayed = LoopStats.replay(m for t, _, m in read_messages(log) if t == "/loop").summary()
+    assert replayed == loop  # `sea log info` counts from the same records, the same way
+    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    assert events[-1]["kind"] == "rate" and events[-1]["level"] == "error"
+    lenient = run_session(Session(Slow(), sim="ideal", realtime=True, duration=0.5, ramp=0.1,
+                                  max_overrun_fraction=1.0))
+    assert lenient["exit"] == 0  # the bound is the user's to set
+
+
+def test_statuses_that_used_to_lie(tmp_path, run_log):
+    done = sea("bus", "estop", "--bus", "virtual:empty", cwd=tmp_path)
+    assert done.returncode == ENVIRONMENT and "no module answered" in done.stderr
+    done = sea("control", "--sim", "ideal", "--fault", "drop:99:0.1", cwd=tmp_path)
+    assert done.returncode == USAGE and "node(s) [99]" in done.stderr
+    done = sea("control", "--sim", "ideal", "--watchdog-ms", "0", cwd=tmp_path)
+    assert done.returncode == USAGE and "--watchdog-ms" in done.stderr
+    done = sea("log", "busload", str(run_log), "--bitrate", "-1", cwd=tmp_path)
+    assert done.returncode == USAGE and "bit rate" in done.stderr
+
+
+def test_a_log_that_is_not_one_is_refused_by_every_reader(tmp_path):
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"\x89MCAP0\r\n" + os.urandom(200))
+    for args in (("info",), ("recover", "-o", "out.mcap"), ("candump",), ("busload",),
+                 ("render", "-o", "out.gif")):
+        done = sea("log", args[0], str(garbage), *args[1:], cwd=tmp_path)
+        assert done.returncode == USAGE and "not a readable MCAP log" in done.stderr, args
+    done = sea("log", "info", str(tmp_path), cwd=tmp_path)
+    assert done.returncode == USAGE and "a folder, not a log" in done.stderr
+    assert not (tmp_path / "out.mcap").exists()
+
+
+def _readme_recipe() -> str:
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- hub recipe -->\n(.*?)<!-- end hub recipe -->", text, re.S)
+    assert block, "the README's hub recipe is marked <!-- hub recipe --> ... <!-- end ... -->"
+    lines = [ln.strip() for ln in block.group(1).splitlines()]
+    return "\n".join(ln for ln in lines if ln and not ln.startswith("```"))
+
+
+def test_the_readme_hub_recipe_runs_word_for_word(tmp_path):
+    """The recipe names a fixed port, as a user would type it: suites side by side take turns
+    on it through a lock file."""
+    recipe = _readme_recipe()
+    assert "sea control --bus remote:" in recipe and "--lockstep" not in recipe
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "sea").write_text(f"#!/bin/sh\nexec {sys.executable} -m tools.cli \"$@\"\n")
+    (bin_dir / "sea").chmod(0o755)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PATH": f"{bin_dir}:{os.environ['PATH']}"}
+    with open("/tmp/shape-compliance-hub-recipe.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        shell = subprocess.Popen(["bash", "-e", "-c", recipe], cwd=tmp_path, env=env,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                 start_new_session=True)
+        try:
+            out, err = shell.communicate(timeout=120)
+        finally:
+            if shell.poll() is None:
+                os.killpg(shell.pid, signal.SIGKILL)
+    assert shell.returncode == 0, err
+    assert "18 module(s)" in out and "finished after" in out and "lockstep" in out
+    assert (tmp_path / "hub-run.mcap").exists()
+
+
+def test_every_option_has_help_and_every_command_a_description():
+    import argparse
+
+    from tools.cli import build_parser
+    missing = []
+
+    def walk(parser: argparse.ArgumentParser, path: str) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                if action.metavar != "COMMAND":
+                    missing.append(f"{path}: subcommands shown as {action.metavar!r}")
+                for name, child in action.choices.items():
+                    if not child.description:
+                        missing.append(f"{path} {name}: no description")
+                    walk(child, f"{path} {name}")
+            elif not isinstance(action, (argparse._HelpAction, argparse._VersionAction)):
+                if not action.help:
+                    missing.append(f"{path} {'/'.join(action.option_strings) or action.dest}")
+    walk(build_parser(), "sea")
+    assert missing == []
