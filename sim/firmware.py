@@ -42,12 +42,14 @@ class ModuleFirmware(Supervision, Reporting):
         self.backend = backend
         self.send = send
         self.col = {int(node): i for i, node in enumerate(self.nodes)}
+        self._groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # _group_slots' cache
         self._everyone = np.ones(self.n, dtype=bool)  # who hears a frame on a healthy bus
         self._everyone.flags.writeable = False
         self.serial = serial_base + self.nodes
         self.clock = 1 if lockstep else 0  # the `clock` register: how this simulator is paced
         self._power_on(np.ones(self.n, dtype=bool), now=0.0)
         self._next_heartbeat = np.zeros(self.n)
+        self._next_due = 0.0  # its minimum: `tick` after every frame looks at this first
         self.frames_invalid = np.zeros(self.n, dtype=np.int64)  # survives nothing: reset clears
         self.frames_received = np.zeros(self.n, dtype=np.int64)
         self.watchdog_trips = np.zeros(self.n, dtype=np.int64)
@@ -250,23 +252,40 @@ class ModuleFirmware(Supervision, Reporting):
     def _count_invalid(self, mask: np.ndarray) -> None:
         self.frames_invalid[mask] += 1
 
+    def _group_slots(self, group: int) -> tuple[np.ndarray, np.ndarray]:
+        """(the slots 0..3 of GROUP_POS `group` that address our modules, their columns)."""
+        cached = self._groups.get(group)
+        if cached is None:
+            pairs = [(k, self.col[4 * group + k + 1]) for k in range(4)
+                     if 4 * group + k + 1 in self.col]
+            cached = (np.array([k for k, _ in pairs], dtype=int),
+                      np.array([i for _, i in pairs], dtype=int))
+            self._groups[group] = cached
+        return cached
+
     def _on_group(self, group: int, data: bytes, now: float, heard: np.ndarray) -> None:
-        slots = [self.col.get(4 * group + k + 1) for k in range(4)]
-        mine = [(k, i) for k, i in enumerate(slots) if i is not None and heard[i]]
-        if not mine:
+        """Latch the setpoints of the modules in the group that heard it (one numpy pass)."""
+        slots, cols = self._group_slots(group)
+        heard_it = heard[cols]
+        if not heard_it.any():
             return
+        slots, cols = slots[heard_it], cols[heard_it]
         try:
             _, raws = GROUP_POS.decode_raw(data)
         except InvalidFrame:
-            for _, i in mine:
-                self.frames_invalid[i] += 1
+            self.frames_invalid[cols] += 1
             return
         f = GROUP_POS.fields[0]
-        for k, i in mine:
-            self.frames_received[i] += 1
-            if raws[k] == f.keep:
-                continue  # keep the previous setpoint; not a new one for the watchdog
-            self._latch(i, raws[k] * f.scale, 0.0, 0.0, now)
+        self.frames_received[cols] += 1
+        raw = np.asarray(raws)[slots]
+        # keep = the previous setpoint, not a new one for the watchdog; setpoints only count
+        # while ENABLED, and never wake a module up
+        take = (raw != f.keep) & (self.state[cols] == int(State.ENABLED))
+        latched = cols[take]
+        self.setpoint[latched] = raw[take] * f.scale
+        self.velocity_ff[latched] = self.torque_ff[latched] = 0.0
+        self.fresh_setpoint[latched] = True
+        self.last_setpoint[latched] = now
 
     def _on_pos_cmd(self, i: int, data: bytes, now: float) -> None:
         try:
@@ -356,10 +375,13 @@ class ModuleFirmware(Supervision, Reporting):
         module clock runs between SYNCs) also the watchdog and temperature checks."""
         if supervise:
             self.check(now, wall)
+        if wall < self._next_due:
+            return
         due = wall >= self._next_heartbeat
         for i in np.flatnonzero(due):
             self._heartbeat(i, now)
             self._next_heartbeat[i] = wall + self.config["heartbeat_ms"][i] / 1000.0
+        self._next_due = float(self._next_heartbeat.min())
 
     def next_duty(self) -> float:
         """Wall time of the next heartbeat."""

@@ -11,14 +11,16 @@ callables that see every frame in both directions, which is how the daemon logs 
 The host's end is a `LockstepBus` (sea_modules.protocol.lockstep): `frames_answered` and
 `frames_read` count the frames queued for the host and handed to its reader. Since `send()`
 returns only after the modules have acted, the driver knows when every answer to a SYNC is in,
-and lost feedback costs it no wait.
+and lost feedback costs it no wait. It takes those answers in its own thread
+(`take_answers()`), so the modules' frames are queued without waking anyone: `recv()` polls
+the queue (every IDLE) for what the modules send on their own.
 """
 
 from __future__ import annotations
 
-import queue
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 
 import can
@@ -29,12 +31,14 @@ IDLE = 0.01  # s: how often silent modules get to run their clocks
 
 class HostEnd(can.BusABC, LockstepBus):
     def __init__(self, channel: str = "inprocess", **kwargs):
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._queue: deque = deque()  # the modules' frames for the host; appends wake no one
         self.taps: list[Callable[[can.Message], None]] = []
         self.modules = None  # set by pair(): anything with deliver(msg) and idle()
         self.frames_answered = 0  # frames the modules have queued for the host
         self.frames_read = 0  # frames recv() has handed out
         self._lock = threading.Lock()
+        self._read_lock = threading.Lock()  # the receiver and take_answers() both read
+        self._last_send = 0.0  # perf_counter of the host's last frame
         self.channel_info = f"in-process simulated modules ({channel})"
         super().__init__(channel=channel, **kwargs)
 
@@ -42,30 +46,36 @@ class HostEnd(can.BusABC, LockstepBus):
         for tap in self.taps:
             tap(msg)
         with self._lock:
-            self.modules.deliver(msg)
+            self.modules.deliver(msg)  # which runs the modules' clocks too
+        self._last_send = time.perf_counter()
 
     def _recv_internal(self, timeout: float | None):
-        """Wait for the modules' next frame. While nothing comes, let the modules keep their
-        own time (heartbeats, boot-up): a real module talks even when the host is silent."""
+        """The modules' next frame. While nothing comes, let the modules keep their own time
+        (heartbeats, boot-up): a real module talks even when the host is silent."""
         end = None if timeout is None else time.perf_counter() + timeout
         while True:
-            try:
-                msg = self._queue.get_nowait()
-                self.frames_read += 1
-                return msg, False
-            except queue.Empty:
-                pass
-            with self._lock:
-                self.modules.idle()
+            if self._queue:
+                with self._read_lock:
+                    if self._queue:
+                        self.frames_read += 1
+                        return self._queue.popleft(), False
+            if time.perf_counter() - self._last_send >= IDLE:  # the host is silent: tick
+                with self._lock:
+                    self.modules.idle()
+                if self._queue:
+                    continue
             left = IDLE if end is None else min(IDLE, end - time.perf_counter())
             if left <= 0:
                 return None, False
-            try:
-                msg = self._queue.get(timeout=left)
-                self.frames_read += 1
-                return msg, False
-            except queue.Empty:
-                continue
+            time.sleep(left)
+
+    def take_answers(self) -> list[can.Message]:
+        out, queued = [], self._queue
+        with self._read_lock:  # popleft, not a copy and clear: an idle() may append meanwhile
+            while queued:
+                out.append(queued.popleft())
+            self.frames_read += len(out)
+        return out
 
     def shutdown(self) -> None:
         """Shut the host's end and the modules' end with it: the pair is one bus."""
@@ -78,7 +88,7 @@ class HostEnd(can.BusABC, LockstepBus):
         for tap in self.taps:
             tap(msg)
         self.frames_answered += 1
-        self._queue.put(msg)
+        self._queue.append(msg)
 
 
 class ModuleEnd(can.BusABC):

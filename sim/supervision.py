@@ -61,7 +61,7 @@ class Supervision:
         (PLAUSIBLE x torque_limit / spring_k)."""
         still = sensors.output_angle == self._enc_output
         self._enc_output = sensors.output_angle.copy()
-        driving = np.isin(self.state, [int(State.ENABLED), int(State.SAFE)])
+        driving = (self.state == int(State.ENABLED)) | (self.state == int(State.SAFE))
         bound = PLAUSIBLE * self.config["torque_limit"] / self.config["spring_k"]
         return driving & still & (np.abs(sensors.motor_angle - sensors.output_angle) > bound)
 

@@ -352,3 +352,23 @@ def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):
     with pytest.raises(RuntimeError, match="writing .*d.mcap failed"):
         for k in range(100 * BACKLOG):
             log.write("/events", k * 0.01, {"level": "info", "kind": "x", "text": "y" * 500})
+
+
+def test_a_log_written_in_the_callers_thread_holds_what_the_writer_thread_writes(tmp_path):
+    """Lockstep runs write the log in the loop's thread (no writer thread to win the GIL back
+    from after each of pymunk's C calls): the file is the same, record for record."""
+    from tools.mcaplog import McapLog, read_metadata
+    paths = []
+    for background in (True, False):
+        path = tmp_path / f"log-{background}.mcap"
+        log = McapLog(path, {"run": {"robot": "snake18"}}, background=background)
+        for k in range(3000):
+            log.write("/joints", k * 0.01, {"setpoint": [k * 1e-3] * 18})
+            if k % 50 == 0:
+                log.write("/can", k * 0.01, [(k * 0.01, 0x181, bytes([k % 256] * 8))])
+        log.add_metadata("clock", {"mode": "lockstep"})
+        log.close()
+        paths.append(path)
+    assert is_finished(paths[0]) and is_finished(paths[1])
+    assert list(read_messages(paths[0])) == list(read_messages(paths[1]))
+    assert read_metadata(paths[0]) == read_metadata(paths[1])

@@ -312,3 +312,53 @@ def test_discovery_returns_on_boot_up_and_wait_booted_sees_the_module_through(ch
             _setup(group, {})
         for t in timers:
             t.join()
+
+
+def test_group_setpoints_latch_only_for_enabled_modules_and_keep_means_keep():
+    """GROUP_POS, decoded for its four slots at once: an ENABLED module takes its setpoint
+    (fresh, for the watchdog), KEEP leaves the previous one, a DISABLED module takes none, and
+    a module that did not hear the frame is not touched."""
+    from sea_modules.protocol import GROUP_POS
+    from sim.robots import ideal_backend
+    from sim.firmware import ModuleFirmware
+    from sim.robots import SNAKE18
+    sent = []
+    fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18), lambda fid, data: sent.append(fid))
+    fw.boot(0.0, 0.0)
+    fw.state[[0, 1, 2]] = int(State.ENABLED)  # nodes 1..3; node 4 stays DISABLED
+    fw.setpoint[:] = 0.5
+    keep = GROUP_POS.fields[0].keep
+    data = np.array([1000, keep, -2000, 3000], dtype="<i2").tobytes()  # nodes 1..4, 1e-4 rad
+    heard = np.ones(18, dtype=bool)
+    heard[2] = False  # node 3 missed it
+    fw.handle(GROUP_POS.frame_id(0), data, 1.0, 1.0, hear=heard)
+    assert fw.setpoint[:4].tolist() == [0.1, 0.5, 0.5, 0.5]
+    assert fw.fresh_setpoint[:4].tolist() == [True, False, False, False]
+    assert fw.last_setpoint[0] == 1.0 and fw.last_setpoint[1] == 0.0
+    assert fw.frames_received[:4].tolist() == [1, 1, 0, 1]  # heard, KEEP or not, counts
+
+
+def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
+    """On a lockstep bus the driver takes a SYNC's answers itself, right after sending it, as
+    one batch: no FEEDBACK frame waits for the receiver thread to be woken."""
+    import threading
+
+    from sea_modules.protocol import FEEDBACK
+    from sim.inprocess import pair
+    from sim.server import SimulatedModules
+    host, _ = pair(lambda end: SimulatedModules(end, "snake18", mode="lockstep"))
+    where: list[str] = []
+    with ModuleGroup(host, range(1, 19)) as group:
+        group.discover(strict=True)
+        group.enable()
+        dispatch = group._dispatch
+
+        def spy(msg, read=False):
+            if FEEDBACK.base_id <= msg.arbitration_id < FEEDBACK.base_id + 0x80:
+                where.append(threading.current_thread().name)
+            dispatch(msg, read)
+        group._dispatch = spy
+        for _ in range(50):
+            assert group.cycle(np.zeros(18)).all_fresh
+    host.shutdown()
+    assert len(where) == 50 * 18 and set(where) == {threading.main_thread().name}

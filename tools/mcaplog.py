@@ -28,6 +28,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 CHUNK = 32 * 1024
+BATCH = 32  # messages the writer takes at once before it hands the GIL back
 BACKLOG = 2048  # messages queued at most (a few MB); bench/soak.py measured why
 
 _ARRAY = {"type": "array", "items": {"type": "number"}}
@@ -58,9 +59,15 @@ SCHEMAS = {
 
 
 class McapLog:
-    """A run log being written. `write` is cheap and thread-safe; `close` finishes the file."""
+    """A run log being written. `write` is cheap and thread-safe; `close` finishes the file.
 
-    def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None):
+    `background` (the default) encodes and writes in a thread of its own, so a realtime loop
+    never waits on the disk. A lockstep run has no deadline, and there the thread only costs:
+    each of pymunk's C calls lets go of the GIL and must win it back from the writer.
+    `background=False` writes in the caller's thread instead."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None,
+                 background: bool = True):
         self.path = Path(path)
         self._file = open(self.path, "wb")
         self._writer = Writer(self._file, chunk_size=CHUNK, compression=CompressionType.ZSTD)
@@ -77,8 +84,11 @@ class McapLog:
         self._full = False
         self.written = 0
         self.error: BaseException | None = None
+        self._inline = None if background else threading.Lock()
+        self._written_bytes = 0
         self._thread = threading.Thread(target=self._drain, name="McapLog", daemon=True)
-        self._thread.start()
+        if background:
+            self._thread.start()
 
     def write(self, topic: str, t: float, message) -> None:
         """Queue one message at time t (s, the run's clock): a dict, or for /can a list of
@@ -94,7 +104,13 @@ class McapLog:
 
     def _put(self, item) -> None:
         """Queue an item. With BACKLOG items waiting, first wait until the writer has drained
-        half of them; a dead writer is an error, not a hang."""
+        half of them; a dead writer is an error, not a hang. Without a background thread,
+        write it now."""
+        if self._inline is not None:
+            with self._inline:
+                self._write(self._writer, self._channels, item)
+                self._flush_chunks()
+            return
         if self._queue.qsize() >= BACKLOG:
             with self._room:
                 self._full = True
@@ -113,38 +129,50 @@ class McapLog:
                 self._room.notify_all()
 
     def _drain(self) -> None:
-        w, chan, f = self._writer, self._channels, self._file
-        written_bytes = 0
+        """The writer thread: encode and write what is queued, a batch at a time."""
+        w, chan = self._writer, self._channels
         try:
             while True:
-                item = self._queue.get()
+                batch = [self._queue.get()]
+                while len(batch) < BATCH:
+                    try:
+                        batch.append(self._queue.get_nowait())
+                    except queue.Empty:
+                        break
                 self._make_room()
-                if item is None:
-                    return
-                topic, t, message = item
-                if topic is None:  # a metadata record: (None, name, data)
-                    w.add_metadata(t, message)
-                    continue
-                ns = int(round(t * 1e9))
-                if isinstance(message, list):  # raw /can frames (t, id, bytes): JSON here
-                    message = {"frames": [[round(ft, 6), fid, data.hex()]
-                                          for ft, fid, data in message]}
-                w.add_message(chan[topic], ns, json.dumps(message).encode(), ns)
-                self.written += 1
-                if f.tell() != written_bytes:  # a chunk went out: put it on the disk
-                    f.flush()
-                    written_bytes = f.tell()
-                # hand the GIL back after every message: a loop thread waiting for it would
+                for item in batch:
+                    if item is None:
+                        return
+                    self._write(w, chan, item)
+                self._flush_chunks()
+                # hand the GIL back after each batch: a loop thread waiting for it would
                 # otherwise wait for the switch interval while this thread encodes
                 time.sleep(0)
         except BaseException as exc:  # surfaced by close()
             self.error = exc
 
+    def _flush_chunks(self) -> None:
+        """A chunk went out: put it on the disk (a killed run keeps every finished chunk)."""
+        if self._file.tell() != self._written_bytes:
+            self._file.flush()
+            self._written_bytes = self._file.tell()
+
+    def _write(self, w: Writer, chan: dict[str, int], item) -> None:
+        topic, t, message = item
+        if topic is None:  # a metadata record: (None, name, data)
+            w.add_metadata(t, message)
+            return
+        ns = int(round(t * 1e9))
+        if isinstance(message, list):  # raw /can frames (t, id, bytes): JSON here
+            message = {"frames": [[round(ft, 6), fid, data.hex()] for ft, fid, data in message]}
+        w.add_message(chan[topic], ns, json.dumps(message).encode(), ns)
+        self.written += 1
+
     def close(self) -> None:
         """Write what is queued, the summary and the footer."""
         if self._thread.is_alive():
             self._queue.put(None)  # past any backlog: close never waits on a full queue
-        self._thread.join()
+            self._thread.join()
         self._writer.finish()
         self._file.close()
         if self.error is not None:

@@ -149,6 +149,9 @@ class Receiver:
         with self._lock:
             self._counters.frames_sent += sent
             self._counters.bus_errors += failed
+        if self._synchronous:  # the answers are in already: act on them here, as one batch
+            for msg in self.bus.take_answers():
+                self._dispatch(msg, read=True)
         if error is not None and strict:
             raise DriverError(f"send of 0x{raise_id:03X} failed: {error}") from error
         return error is None

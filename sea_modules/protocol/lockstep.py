@@ -10,13 +10,22 @@ loss stays as fast and as deterministic as one without.
 
 from __future__ import annotations
 
-from abc import ABC
+from abc import ABC, abstractmethod
 
 
 class LockstepBus(ABC):
     """A python-can bus (mix in beside `can.BusABC`) whose `send()` returns after the far side
     has acted. It keeps `frames_answered`, the frames the far side has queued for the host so
-    far, and `frames_read`, the frames its `recv()` has handed out so far."""
+    far, and `frames_read`, the frames handed out so far (by `recv()` or `take_answers()`).
+
+    `take_answers()` hands over, in the sender's thread, every frame queued for the host: the
+    driver calls it after each `send()`, so a cycle's 18 FEEDBACK frames reach it as one batch
+    and no receiver thread is woken for them. `recv()` still returns what is left (frames the
+    far side sends on its own clock, such as heartbeats)."""
 
     frames_answered: int = 0
     frames_read: int = 0
+
+    @abstractmethod
+    def take_answers(self) -> list:
+        """Every frame queued for the host and not yet read, in order (counted as read)."""

@@ -98,7 +98,8 @@ def run_session(s: Session, stop: threading.Event | None = None,
     end = Ending(backend, hooks.until, stop)
     log = capture = None
     try:  # the bus is open first: one that will not open leaves no log behind
-        log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata)) if s.log else None
+        log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata),
+                      background=s.mode != "lockstep") if s.log else None
         if log and s.can_log:
             capture = _Capture(log, bus, sim, s.bus)
         return _run(s, bus, sim, backend, log, capture, end, stop)
