@@ -11,6 +11,10 @@
    wall time (target: under 5 minutes with --jobs 2), simulated seconds, the aggregate
    real-time factor, and that factor over the baseline's (the pool's speed-up; 2 is perfect on
    2 cores).
+3. The bare engine, same invocation: Chipmunk's ten 1 ms steps a period on the first board's
+   world with nothing around them. The experiment's wall time over what the bare engine would
+   take for the same simulated seconds on `--jobs` cores is the stack's cost (issue 15: the
+   target of 90 s for the default run).
 """
 
 from __future__ import annotations
@@ -25,6 +29,16 @@ from pathlib import Path
 from tools.cli import build_parser
 from tools.experiments import fig10
 from tools.experiments.runner import run_one, run_trials
+
+
+def bare_engine_period_us(seed: int, periods: int = 2000) -> float:
+    """Chipmunk alone on board `seed`'s world: wall time per 10 ms period, motors frozen."""
+    from sim.planar import PlanarBackend, random_board
+    space = PlanarBackend(random_board(seed)).world.space
+    t0 = time.perf_counter()
+    for _ in range(periods * 10):
+        space.step(0.001)
+    return (time.perf_counter() - t0) / periods * 1e6
 
 
 def main() -> None:
@@ -58,7 +72,11 @@ def main() -> None:
                           "speedup_over_baseline": simulated / wall / base_rtf,
                           "outcomes": {o: sum(r["outcome"] == o for r in results)
                                        for o in fig10.OUTCOMES}},
-           "target_wall_s": 300.0}
+           "target_wall_s": 90.0}
+    floor = bare_engine_period_us(fig10.SEED)
+    floor_wall = simulated / 0.01 * floor * 1e-6 / args.jobs
+    out["bare_engine"] = {"period_us": floor, "wall_s_for_the_same_simulation": floor_wall,
+                          "experiment_over_bare_engine": wall / floor_wall}
     if args.json:
         print(json.dumps(out, indent=2))
         return
@@ -70,6 +88,11 @@ def main() -> None:
     print(f"  experiment: {e['wall_s']:.0f} s wall for {e['simulated_s']:.0f} s simulated "
           f"(outcomes {e['outcomes']}): x{e['rtf']:.1f} real time, "
           f"x{e['speedup_over_baseline']:.2f} the baseline's")
+    f = out["bare_engine"]
+    floor_wall = f["wall_s_for_the_same_simulation"]
+    print(f"  bare engine: {f['period_us']:.0f} us per period, so {floor_wall:.0f} s on "
+          f"{args.jobs} cores for the same simulation; the experiment takes "
+          f"x{f['experiment_over_bare_engine']:.1f} that")
     print(f"  target: under {out['target_wall_s']:.0f} s wall")
 
 

@@ -11,6 +11,10 @@
    answer in the sender's thread, with no simulator thread.
 2. Physics only, same process, same commands replayed straight into a fresh backend: the
    real-time factor of the pymunk world and the module motors with no bus, firmware or driver.
+3. The daemon's own run, as `sea control --sim pegs:SEED` makes it (lockstep, MCAP log with
+   raw frames), and the bare engine: Chipmunk's `space.step` ten times a period on the same
+   world, nothing around it. Every figure is also given as its time per period over the bare
+   engine's, measured in the same invocation (issue 15: x40 is a ratio of 2.5).
 """
 
 from __future__ import annotations
@@ -92,6 +96,29 @@ def physics_only(commands: list, seed: int) -> dict:
             "step_us_mean": wall / len(commands) * 1e6}
 
 
+def bare_engine(periods: int, seed: int) -> dict:
+    """Chipmunk alone: ten 1 ms steps a period of the same board's world, motors frozen."""
+    space = PlanarBackend(random_board(seed)).world.space
+    t0 = time.perf_counter()
+    for _ in range(periods * 10):
+        space.step(DT / 10)
+    wall = time.perf_counter() - t0
+    return {"wall_s": wall, "period_us": wall / periods * 1e6}
+
+
+def daemon_run(seconds: float, seed: int) -> dict:
+    """`sea control --sim pegs:SEED --duration SECONDS --log ...` (the ramps are included)."""
+    import tempfile
+
+    from tools.daemon.session import Session, run_session
+    with tempfile.TemporaryDirectory() as folder:
+        s = run_session(Session(build("three-windows"), sim=f"pegs:{seed}", duration=seconds,
+                                ramp=2.0, log=f"{folder}/run.mcap"))
+    simulated = s["simulated_or_run_time_s"]
+    return {"simulated_s": simulated, "wall_s": s["wall_s"], "rtf": simulated / s["wall_s"],
+            "period_us": s["wall_s"] / simulated * DT * 1e6}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -104,7 +131,15 @@ def main() -> None:
     result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
                          f"{platform.machine()}, pymunk {pymunk.version}",
               "target_rtf": 30.0, "through_the_bus": bus, "through_the_in_process_bus": inproc,
-              "physics_only": physics_only(commands, args.seed)}
+              "physics_only": physics_only(commands, args.seed),
+              "daemon_run": daemon_run(args.seconds, args.seed),
+              "bare_engine": bare_engine(len(commands), args.seed)}
+    floor = result["bare_engine"]["period_us"]
+    result["over_bare_engine"] = {
+        "through_the_bus": bus["cycle_us_mean"] / floor,
+        "through_the_in_process_bus": inproc["cycle_us_mean"] / floor,
+        "physics_only": result["physics_only"]["step_us_mean"] / floor,
+        "daemon_run": result["daemon_run"]["period_us"] / floor}
     if args.json:
         print(json.dumps(result, indent=2))
         return
@@ -120,6 +155,13 @@ def main() -> None:
           f"{100 * i['physics_share']:.0f} % of it")
     print(f"  physics only, same commands: x{p['rtf']:.1f} real time ({p['step_us_mean']:.0f} us "
           f"per 10 ms step)")
+    d, r = result["daemon_run"], result["over_bare_engine"]
+    print(f"  the daemon's run (sea control --sim, log with raw frames): x{d['rtf']:.1f} real "
+          f"time ({d['period_us']:.0f} us per period)")
+    print(f"  bare engine (Chipmunk's steps alone): {floor:.0f} us per period, x"
+          f"{DT * 1e6 / floor:.0f} real time")
+    print("  over the bare engine: " + ", ".join(f"{k.replace('_', ' ')} x{v:.1f}"
+                                                 for k, v in r.items()))
     print(f"  target: x{result['target_rtf']:.0f} through the bus")
 
 

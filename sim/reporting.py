@@ -34,9 +34,10 @@ class Reporting:
         rec["status"] = self.status_bits(sensors)
         rec["cycle"] = self.cycle
         payload = rec.tobytes()
-        base = FEEDBACK.base_id
+        ids = (FEEDBACK.base_id | self.nodes).tolist()
+        send = self.send
         for i in np.flatnonzero(heard).tolist():
-            self.send(base | int(self.nodes[i]), payload[8 * i:8 * i + 8])
+            send(ids[i], payload[8 * i:8 * i + 8])
 
     def _send_telemetry(self, sensors, heard: np.ndarray) -> None:
         div = self.config["telemetry_divider"]

@@ -351,13 +351,13 @@ def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
     with ModuleGroup(host, range(1, 19)) as group:
         group.discover(strict=True)
         group.enable()
-        dispatch = group._dispatch
+        act = group._act
 
-        def spy(msg, read=False):
+        def spy(msg, now, read):
             if FEEDBACK.base_id <= msg.arbitration_id < FEEDBACK.base_id + 0x80:
                 where.append(threading.current_thread().name)
-            dispatch(msg, read)
-        group._dispatch = spy
+            act(msg, now, read)
+        group._act = spy
         for _ in range(50):
             assert group.cycle(np.zeros(18)).all_fresh
     host.shutdown()

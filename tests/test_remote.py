@@ -144,3 +144,24 @@ def test_sea_sim_injects_faults_across_processes_through_sea_bus_hub():
     summary = json.loads(out.splitlines()[-1])
     assert summary["faults"]["nosync"] == summary["syncs"] == 20
     assert summary["frames_lost"]["FEEDBACK"] == 20 and summary["frames_lost"]["HEARTBEAT"] > 0
+
+
+def test_the_realtime_loop_holds_100_hz_across_processes(hub):
+    """`sea sim --mode realtime` in one process, `sea control --bus remote:... --realtime` in
+    another, through the hub: 100 Hz kept for 3 s with no module lost (docs/daemon.md gives the
+    long-run figures, bench/remote_loop.py measures them)."""
+    sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus", hub, "--mode",
+                            "realtime"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    try:
+        sim.stdout.readline()  # serving
+        time.sleep(1.0)  # the modules boot as it starts serving
+        done = sea("control", "--bus", hub, "--realtime", "--rate", "100", "--duration", "3",
+                   "--ramp", "0.5", "--json", "--quiet", "--max-overrun-fraction", "0.5")
+    finally:
+        sim.send_signal(signal.SIGINT)
+        sim.wait(10)
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert done.returncode == 0 and summary["reason"] == "finished", done.stderr
+    assert summary["mode"] == "realtime" and summary["loop"]["cycles"] >= 340  # of 350
+    assert summary["loop"]["missing_feedback"] < 0.05 * summary["loop"]["module_cycles"]

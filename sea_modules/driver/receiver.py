@@ -42,52 +42,64 @@ class Receiver:
         """Act on one frame (`read`: the receiver took it from the bus)."""
         now = time.perf_counter()
         with self._cond:
-            c = self._counters
-            c.frames_received += 1
-            if read:
-                self._reads += 1
-                if self._settle_at is not None and self._reads >= self._settle_at:
-                    self._cond.notify_all()  # the last answer to this SYNC: done when handled
-            if msg.is_error_frame:
-                c.bus_errors += 1
-                return
-            hit = None if (msg.is_extended_id or msg.is_remote_frame or msg.is_fd) \
-                else ID_TABLE[msg.arbitration_id & 0x7FF]
-            if hit is None:
-                c.invalid_frames += 1
-                return
-            spec, node = hit
-            if spec.sender == "host":
-                c.foreign_host_frames += 1
-                return
-            data = bytes(msg.data)
-            if spec is FEEDBACK:
-                self._on_feedback(node, data, now)
-                return
-            try:
-                values = spec.decode(data)
-            except InvalidFrame:
-                c.invalid_frames += 1
-                return
-            if spec is HEARTBEAT:
-                state = State(values["state"])
-                self._heartbeats[node] = Heartbeat(
-                    node, state, FaultCode(values["fault"]), values["uptime_ms"],
-                    values["protocol_version"], now, state == State.BOOT)
-                self._cond.notify_all()
-            elif spec is FAULT:
-                self._faults.append(FaultEvent(node, FaultCode(values["code"]), values["detail"],
-                                               values["cycle"], State(values["state"]), now))
-            elif spec is CONFIG_RSP:
-                self._config_rsp[(node, values["register"])] = values
-                self._cond.notify_all()
-            elif spec is TELEMETRY:
-                self._telemetry[node].update(values, time=now)
-            elif spec is ID_RSP:
-                self._id_rsp[values["serial"]] = {**values, "node": node}
-                self._cond.notify_all()
-            if node not in self._index:
-                c.unexpected_frames += 1
+            self._act(msg, now, read)
+
+    def _dispatch_all(self, msgs: list[can.Message]) -> None:
+        """Act on a batch of frames read from the bus (a lockstep bus's answers), under one
+        hold of the lock."""
+        now = time.perf_counter()
+        with self._cond:
+            for msg in msgs:
+                self._act(msg, now, True)
+
+    def _act(self, msg: can.Message, now: float, read: bool) -> None:
+        """With `_cond` held: one frame's effect on the group's state."""
+        c = self._counters
+        c.frames_received += 1
+        if read:
+            self._reads += 1
+            if self._settle_at is not None and self._reads >= self._settle_at:
+                self._cond.notify_all()  # the last answer to this SYNC: done when handled
+        if msg.is_error_frame:
+            c.bus_errors += 1
+            return
+        hit = None if (msg.is_extended_id or msg.is_remote_frame or msg.is_fd) \
+            else ID_TABLE[msg.arbitration_id & 0x7FF]
+        if hit is None:
+            c.invalid_frames += 1
+            return
+        spec, node = hit
+        if spec.sender == "host":
+            c.foreign_host_frames += 1
+            return
+        data = bytes(msg.data)
+        if spec is FEEDBACK:
+            self._on_feedback(node, data, now)
+            return
+        try:
+            values = spec.decode(data)
+        except InvalidFrame:
+            c.invalid_frames += 1
+            return
+        if spec is HEARTBEAT:
+            state = State(values["state"])
+            self._heartbeats[node] = Heartbeat(
+                node, state, FaultCode(values["fault"]), values["uptime_ms"],
+                values["protocol_version"], now, state == State.BOOT)
+            self._cond.notify_all()
+        elif spec is FAULT:
+            self._faults.append(FaultEvent(node, FaultCode(values["code"]), values["detail"],
+                                           values["cycle"], State(values["state"]), now))
+        elif spec is CONFIG_RSP:
+            self._config_rsp[(node, values["register"])] = values
+            self._cond.notify_all()
+        elif spec is TELEMETRY:
+            self._telemetry[node].update(values, time=now)
+        elif spec is ID_RSP:
+            self._id_rsp[values["serial"]] = {**values, "node": node}
+            self._cond.notify_all()
+        if node not in self._index:
+            c.unexpected_frames += 1
 
     def _on_feedback(self, node: int, data: bytes, now: float) -> None:
         c = self._counters
@@ -150,8 +162,9 @@ class Receiver:
             self._counters.frames_sent += sent
             self._counters.bus_errors += failed
         if self._synchronous:  # the answers are in already: act on them here, as one batch
-            for msg in self.bus.take_answers():
-                self._dispatch(msg, read=True)
+            answers = self.bus.take_answers()
+            if answers:
+                self._dispatch_all(answers)
         if error is not None and strict:
             raise DriverError(f"send of 0x{raise_id:03X} failed: {error}") from error
         return error is None
