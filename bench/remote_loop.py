@@ -63,8 +63,7 @@ def remote(rate: float, seconds: float, world: str) -> dict:
         sim = subprocess.Popen([*SEA, "sim", "--bus", spec, "--mode", "realtime", "--rate",
                                 str(rate), *where], stdout=subprocess.PIPE,
                                stderr=subprocess.DEVNULL, text=True)
-        sim.stdout.readline()  # "serving 18 modules ..."
-        time.sleep(1.0)  # it boots its modules as it starts serving
+        sim.stdout.readline()  # "serving 18 modules ...": printed once they have booted
         return _control(["--bus", spec], seconds, rate)
     finally:
         for p in (sim, hub):

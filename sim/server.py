@@ -8,7 +8,7 @@ Two clocks (docs/simulator.md, "Modes"):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import threading
 import time
@@ -81,12 +81,16 @@ class SimulatedModules:
         return time.perf_counter() - self._t0
 
     # ------------------------------------------------------------------ running
-    def run(self, stop: threading.Event | None = None) -> None:
-        """Serve until `stop` (or `self.stop()`) is set."""
+    def run(self, stop: threading.Event | None = None,
+            on_booted: Callable[[], None] | None = None) -> None:
+        """Serve until `stop` (or `self.stop()`) is set; `on_booted()` once the modules have
+        sent their boot-up frames."""
         stop = stop or self._stop
         fw = self.firmware
         self._t0 = time.perf_counter()
         fw.boot(self.module_time(), self._t0)
+        if on_booted is not None:
+            on_booted()
         realtime = self.mode == "realtime"
         while not stop.is_set() and not self._stop.is_set():
             wall = time.perf_counter()

@@ -154,8 +154,7 @@ def test_the_realtime_loop_holds_100_hz_across_processes(hub):
                             "realtime"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                            text=True)
     try:
-        sim.stdout.readline()  # serving
-        time.sleep(1.0)  # the modules boot as it starts serving
+        assert "serving" in sim.stdout.readline()  # said once the modules have booted
         done = sea("control", "--bus", hub, "--realtime", "--rate", "100", "--duration", "3",
                    "--ramp", "0.5", "--json", "--quiet", "--max-overrun-fraction", "0.5")
     finally:

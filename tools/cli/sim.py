@@ -103,10 +103,12 @@ def run(args: argparse.Namespace) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     nodes = sim.nodes
-    print(f"sea sim: serving {len(nodes)} modules ({args.robot}, nodes {nodes.start}-"
-          f"{nodes.stop - 1}) on {args.bus}, {args.mode} at {args.rate:g} Hz", flush=True)
+
+    def serving() -> None:  # once the modules have booted: a client may start at once
+        print(f"sea sim: serving {len(nodes)} modules ({args.robot}, nodes {nodes.start}-"
+              f"{nodes.stop - 1}) on {args.bus}, {args.mode} at {args.rate:g} Hz", flush=True)
     try:
-        sim.run(stop)
+        sim.run(stop, on_booted=serving)
     finally:
         try:
             sim.stop()
@@ -124,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> None:
+    if args.world is not None and worlds.kind(args.world).engine not in ("planar", "mujoco"):
+        args.world = None  # `--world ideal`: the default, said out loud
     n = ROBOTS[args.robot].n_modules
     if not 1 <= args.first_node <= MAX_NODE + 1 - n:
         raise ValueError(f"--first-node {args.first_node}: nodes must stay within 1..{MAX_NODE}")
@@ -147,8 +151,6 @@ def _world(args: argparse.Namespace):
         pose = _stance(args.robot)
         return worlds.build(args.world, spec, args.physics_dt,
                             **({"initial_joints": pose} if pose is not None else {}))
-    if kind.engine != "planar":
-        raise ValueError(f"--world {args.world} is the default: leave --world out")
     backend = worlds.build(args.world, spec, args.physics_dt,
                            record_every=max(1, int(round(0.1 * args.rate)))
                            if args.record else 0)
