@@ -41,8 +41,7 @@ class ModuleFirmware(Supervision, Reporting):
         self.n = len(self.nodes)
         self.backend = backend
         self.send = send
-        self.col = {int(node): i for i, node in enumerate(self.nodes)}
-        self._groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # _group_slots' cache
+        self._index_nodes()
         self._everyone = np.ones(self.n, dtype=bool)  # who hears a frame on a healthy bus
         self._everyone.flags.writeable = False
         self.serial = serial_base + self.nodes
@@ -236,7 +235,7 @@ class ModuleFirmware(Supervision, Reporting):
                 self.commands_refused[i] += 1
             else:
                 self.nodes[i] = v["node"]
-                self.col = {int(node): k for k, node in enumerate(self.nodes)}
+                self._index_nodes()
             self.send(ID_RSP.frame_id(int(self.nodes[i])),
                       ID_RSP.encode(status=int(status), serial=int(self.serial[i]),
                                     previous=previous))
@@ -251,6 +250,11 @@ class ModuleFirmware(Supervision, Reporting):
 
     def _count_invalid(self, mask: np.ndarray) -> None:
         self.frames_invalid[mask] += 1
+
+    def _index_nodes(self) -> None:
+        """Node id -> column, and the GROUP_POS slots built from it (again after an ID_ASSIGN)."""
+        self.col = {int(node): i for i, node in enumerate(self.nodes)}
+        self._groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # _group_slots' cache
 
     def _group_slots(self, group: int) -> tuple[np.ndarray, np.ndarray]:
         """(the slots 0..3 of GROUP_POS `group` that address our modules, their columns)."""

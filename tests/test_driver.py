@@ -362,3 +362,27 @@ def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
             assert group.cycle(np.zeros(18)).all_fresh
     host.shutdown()
     assert len(where) == 50 * 18 and set(where) == {threading.main_thread().name}
+
+
+def test_a_renumbered_module_takes_the_setpoint_of_its_new_group_slot():
+    """After ID_ASSIGN moves node 3 to node 20, GROUP_POS group 4 slot 3 (node 20) is its
+    setpoint, and group 0 slot 2 (node 3) no longer is anyone's."""
+    from sea_modules.protocol import GROUP_POS, ID_ASSIGN
+    from sim.robots import SNAKE18, ideal_backend
+    from sim.firmware import ModuleFirmware
+    fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18), lambda fid, data: None)
+    fw.boot(0.0, 0.0)
+    keep = GROUP_POS.fields[0].keep
+
+    def group(g: int, slot: int, raw: int) -> None:
+        words = [keep] * 4
+        words[slot] = raw
+        fw.handle(GROUP_POS.frame_id(g), np.array(words, dtype="<i2").tobytes(), 1.0, 1.0)
+    group(0, 2, 1000)  # fills the cache of group 0 while node 3 is in it
+    fw.handle(ID_ASSIGN.frame_id(0), ID_ASSIGN.encode(serial=int(fw.serial[2]), node=20), 1, 1)
+    assert int(fw.nodes[2]) == 20
+    fw.state[2] = int(State.ENABLED)
+    group(0, 2, 2000)  # node 3: nobody now
+    assert fw.setpoint[2] == 0.0
+    group(4, 3, 3000)  # node 20
+    assert fw.setpoint[2] == pytest.approx(0.3)
