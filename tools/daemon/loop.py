@@ -164,7 +164,6 @@ class ControlLoop:
         return [self.group.nodes[i] for i in np.flatnonzero(mask)]
 
     def _cycle(self, setpoints: np.ndarray, limit: bool = True):
-        self._tally = {"missing": 0, "implausible": 0, "limited": 0}
         if limit:
             setpoints = self._limit(setpoints)
         fb = self.group.cycle(setpoints, timeout=self._timeout())
@@ -264,6 +263,7 @@ class ControlLoop:
         self._missing_run = np.zeros(n, dtype=int)
         self._torque = np.zeros(n)
         self._sent = None  # the setpoints last sent, for the host's rate limit
+        self._tally = {"missing": 0, "implausible": 0, "limited": 0}  # this cycle's, till counted
         self.group.enable()
         began = time.perf_counter()
         first = self._cycle(np.full(n, np.nan), limit=False)  # where the joints stand

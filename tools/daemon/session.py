@@ -148,8 +148,8 @@ class _Capture:
 def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
     """The run on open modules: setup, the loop, the summary."""
     notify = Notifier()
-    group = ModuleGroup(bus, range(1, s.controller.n_joints + 1),
-                        feedback_timeout=2.0 if s.mode == "lockstep" else 0.8 / s.rate)
+    # the loop gives every cycle its mode's feedback deadline (LoopConfig)
+    group = ModuleGroup(bus, range(1, s.controller.n_joints + 1))
     try:
         try:
             limits = _setup(group, s.registers)
@@ -166,7 +166,6 @@ def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
                     "driver": _driver_counts(group.counters())}
         lost_after = s.lost_after or default_lost_after(
             s.rate, float(s.registers.get("watchdog_ms", default_watchdog_ms(s.rate))))
-        group.feedback_timeout = 2.0 if mode == "lockstep" else 0.8 / s.rate
         if log:
             log.add_metadata("clock", {"mode": mode, "from": "options" if s.mode else
                                        "the modules' clock register"})
