@@ -13,6 +13,7 @@ from ..motor import SeaMotors
 from ..robots import SNAKE18, RobotSpec
 from .pegs import PegArray
 from .render import Frame
+from .substeps import CompiledPeriod, compiled_available, numpy_period
 from .world import PlanarWorld, StepMeasurement
 
 
@@ -27,18 +28,20 @@ class PlanarBackend(PhysicsBackend, GroundTruth):
 
     `step(dt)` runs round(dt / physics_dt) substeps of physics (lockstep gives one control
     period per SYNC), then records the ground truth of that period in `last` and the centre of
-    mass in `path`.
+    mass in `path`. The substeps run compiled where they can (`substeps.py`; `compiled=False`
+    always takes the numpy loop), with the same results.
     """
 
     def __init__(self, pegs: PegArray, spec: RobotSpec = SNAKE18, *, physics_dt: float = 0.001,
                  servo_rate: float = 200.0, spring_k: float | None = None,
-                 record_every: int = 0, initial_joints=None, **world):
+                 record_every: int = 0, initial_joints=None, compiled: bool = True, **world):
         self.spec = spec
         self.n = spec.n_modules
         k = spec.spring_k if spring_k is None else spring_k
         self.world = PlanarWorld(pegs, spec, spring_k=k, **world)
         self.motors = SeaMotors(self.n, spring_k=k, servo_rate=servo_rate)
         self.physics_dt = physics_dt
+        self._compiled = CompiledPeriod(self.world) if compiled and compiled_available() else None
         self.time = 0.0
         self.in_plane = np.arange(0, self.n, 2)
         self._theta = np.zeros(self.n)
@@ -61,15 +64,13 @@ class PlanarBackend(PhysicsBackend, GroundTruth):
     def step(self, dt: float) -> None:
         steps = max(1, int(round(dt / self.physics_dt)))
         h = dt / steps
-        world, motors, theta, inp = self.world, self.motors, self._theta, self.in_plane
-        theta = theta.copy()
+        world, motors, inp = self.world, self.motors, self.in_plane
+        theta = self._theta.copy()
         motors.begin()
-        for _ in range(steps):
-            world.set_motor_angles(motors.drive(theta, h)[inp])
-            world.step(h)
-            angle, _ = world.state()
-            theta[inp] = angle[1:] - angle[:-1]
-            motors.backdrive(theta)
+        if self._compiled is not None and self._compiled.takes(dt):
+            self._compiled.run(motors, theta, steps, h)
+        else:
+            numpy_period(world, motors, theta, inp, steps, h)
         self._theta = theta
         self._omega = np.zeros(self.n)
         self._omega[inp] = world.joint_rates()

@@ -1,0 +1,91 @@
+"""The substeps of one control period of the planar snake: each 1 ms substep runs the motor
+servo (`SeaMotors.drive`), sets the springs' rest angles to the motors' angles, steps Chipmunk,
+reads the links' angles, back-drives the motors (`SeaMotors.backdrive`) and collects the pegs'
+impulses.
+
+Two implementations give the same results, bit for bit (tests/test_planar_substeps.py):
+- `numpy_period`, the reference: the motor model in numpy, Chipmunk through pymunk;
+- `CompiledPeriod`, the same loop in C (`_substeps.c`, built by setup.py when a compiler is
+  there), one call per period. It calls pymunk's own Chipmunk through the addresses of its
+  functions and lets go of the GIL once a period instead of at every Chipmunk call. It takes
+  a period with no push acting and no viscous drag, the experiments' case; the rest goes the
+  numpy way.
+
+The Python around Chipmunk cost about 30 us a substep against the step's 7 to 10 us
+(BENCHMARKS.md, issue 15); this is what the compiled loop removes.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from pymunk._chipmunk import ffi, lib
+
+try:
+    from . import _substeps
+except ImportError:  # built without a C compiler: the numpy loop does it all
+    _substeps = None
+
+_FUNCTIONS = ("cpSpaceStep", "cpDampedRotarySpringSetRestAngle", "cpBodyGetAngle",
+              "cpSpaceEachCachedArbiter", "cpArbiterGetBodies", "cpArbiterTotalImpulse",
+              "cpArbiterGetCount", "cpArbiterGetPointA", "cpArbiterGetPointB")
+
+
+def compiled_available() -> bool:
+    """Whether the compiled loop is built and not switched off (SEA_PLANAR_NUMPY=1 runs the
+    numpy loop, to compare the two)."""
+    return _substeps is not None and os.environ.get("SEA_PLANAR_NUMPY", "") in ("", "0")
+
+
+def _address(cdata) -> int:
+    return int(ffi.cast("uintptr_t", cdata))
+
+
+if _substeps is not None:
+    _substeps.bind(*(_address(ffi.addressof(lib, name)) for name in _FUNCTIONS))
+
+
+def numpy_period(world, motors, theta: np.ndarray, in_plane: np.ndarray, steps: int,
+                 h: float) -> None:
+    """`steps` substeps of h seconds; theta (every module's output angle) is updated in place."""
+    for _ in range(steps):
+        world.set_motor_angles(motors.drive(theta, h)[in_plane])
+        world.step(h)
+        angle, _ = world.state()
+        theta[in_plane] = angle[1:] - angle[:-1]
+        motors.backdrive(theta)
+
+
+class CompiledPeriod:
+    """The compiled loop for one world; `run` returns False (and does nothing) for a period it
+    does not take, which the caller then runs with `numpy_period`."""
+
+    def __init__(self, world):
+        self.world = world
+        self._space = _address(world._cp_space)
+        self._springs = np.array([_address(s) for s in world._springs], dtype=np.uintp)
+        self._links = np.array([_address(b._body) for b in world.bodies], dtype=np.uintp)
+
+    def takes(self, dt: float) -> bool:
+        """A period with no push acting, no drag, and the world's first (checked) step done."""
+        w = self.world
+        return (w._checked and not w.drag
+                and not any(p.start <= w.time + dt and p.end > w.time for p in w.pushes))
+
+    def run(self, motors, theta: np.ndarray, steps: int, h: float) -> None:
+        w, contacts = self.world, self.world._contacts
+        contacts._sum()  # substeps stepped the numpy way before this one, in their order
+        m = motors.theta_m.copy()  # others may hold the old array, as after a numpy substep
+        rest = np.empty(w.n_joints)
+        contacts._count += _substeps.period(
+            self._space, self._springs, self._links, steps, h, motors.servo_rate,
+            motors._any_limp, bool(len(w.pegs)), theta, m, motors._sat, contacts._acc, rest,
+            motors.target, motors.velocity_ff, motors.speed_limit, motors._reach,
+            motors._limp)
+        motors.theta_m = m
+        w.rest = rest
+        w.moved()
+        for _ in range(steps):  # the world's clocks, added up as its own step does
+            w.time += h
+            w._elapsed += h
