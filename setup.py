@@ -1,15 +1,22 @@
-"""The one compiled part: the planar snake's substep loop (sim/planar/_substeps.c, issue 15).
+"""The compiled parts: the simulators' substep loops (issue 15), one C call a control period
+instead of some 30 numpy and engine calls a millisecond:
+- sim/planar/_substeps.c: the planar snake (the motors, the springs, Chipmunk, the contacts);
+- sim/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step).
+Both share the motor model (sim/substeps.h) and call the engines' own libraries through
+function addresses, so no engine headers or libraries are needed to build them.
 
-Everything else is in pyproject.toml. The extension is optional: where no C compiler is found
-the install goes on without it, and sim.planar.substeps runs the same loop in numpy (the same
-results, bit for bit, about four times slower; tests/test_planar_substeps.py checks both).
+Everything else is in pyproject.toml. The extensions are optional: where no C compiler is found
+the install goes on without them, and the numpy loops run instead (the same results, bit for
+bit, slower; tests/test_planar_substeps.py and tests/test_mujoco_substeps.py check both).
 """
 
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension(
-    "sim.planar._substeps", ["sim/planar/_substeps.c"], optional=True,
-    # numpy rounds a * b + c twice; a fused multiply-add would round once and change the bits
-    extra_compile_args=["-O2", "-ffp-contract=off"],
-    py_limited_api=False,
-)])
+# numpy rounds a * b + c twice; a fused multiply-add would round once and change the bits
+FLAGS = ["-O2", "-ffp-contract=off"]
+
+setup(ext_modules=[
+    Extension(f"sim.{engine}._substeps", [f"sim/{engine}/_substeps.c"], include_dirs=["sim"],
+              depends=["sim/substeps.h"], extra_compile_args=FLAGS, optional=True)
+    for engine in ("planar", "mujoco")
+])

@@ -24,13 +24,13 @@ from sea_modules.protocol.registers import BY_ADDRESS
 
 from .backend import PhysicsBackend
 from .reporting import Reporting
+from .setpoints import Setpoints
 from .signals import LIMP, POSITION, Sensors
 from .supervision import Supervision
 
 Send = Callable[[int, bytes], None]
 
-
-class ModuleFirmware(Supervision, Reporting):
+class ModuleFirmware(Supervision, Reporting, Setpoints):
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
     def __init__(self, nodes: Sequence[int], backend: PhysicsBackend, send: Send,
@@ -254,58 +254,7 @@ class ModuleFirmware(Supervision, Reporting):
     def _index_nodes(self) -> None:
         """Node id -> column, and the GROUP_POS slots built from it (again after an ID_ASSIGN)."""
         self.col = {int(node): i for i, node in enumerate(self.nodes)}
-        self._groups: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # _group_slots' cache
-
-    def _group_slots(self, group: int) -> tuple[np.ndarray, np.ndarray]:
-        """(the slots 0..3 of GROUP_POS `group` that address our modules, their columns)."""
-        cached = self._groups.get(group)
-        if cached is None:
-            pairs = [(k, self.col[4 * group + k + 1]) for k in range(4)
-                     if 4 * group + k + 1 in self.col]
-            cached = (np.array([k for k, _ in pairs], dtype=int),
-                      np.array([i for _, i in pairs], dtype=int))
-            self._groups[group] = cached
-        return cached
-
-    def _on_group(self, group: int, data: bytes, now: float, heard: np.ndarray) -> None:
-        """Latch the setpoints of the modules in the group that heard it (one numpy pass)."""
-        slots, cols = self._group_slots(group)
-        heard_it = heard[cols]
-        if not heard_it.any():
-            return
-        slots, cols = slots[heard_it], cols[heard_it]
-        try:
-            _, raws = GROUP_POS.decode_raw(data)
-        except InvalidFrame:
-            self.frames_invalid[cols] += 1
-            return
-        f = GROUP_POS.fields[0]
-        self.frames_received[cols] += 1
-        raw = np.asarray(raws)[slots]
-        # keep = the previous setpoint, not a new one for the watchdog; setpoints only count
-        # while ENABLED, and never wake a module up
-        take = (raw != f.keep) & (self.state[cols] == int(State.ENABLED))
-        latched = cols[take]
-        self.setpoint[latched] = raw[take] * f.scale
-        self.velocity_ff[latched] = self.torque_ff[latched] = 0.0
-        self.fresh_setpoint[latched] = True
-        self.last_setpoint[latched] = now
-
-    def _on_pos_cmd(self, i: int, data: bytes, now: float) -> None:
-        try:
-            v = POS_CMD.decode(data)
-        except InvalidFrame:
-            self.frames_invalid[i] += 1
-            return
-        self.frames_received[i] += 1
-        self._latch(i, v["position"], v["velocity_ff"], v["torque_ff"], now)
-
-    def _latch(self, i: int, position: float, vff: float, tff: float, now: float) -> None:
-        if self.state[i] != int(State.ENABLED):
-            return  # setpoints only count while ENABLED; they never wake a module up
-        self.setpoint[i], self.velocity_ff[i], self.torque_ff[i] = position, vff, tff
-        self.fresh_setpoint[i] = True
-        self.last_setpoint[i] = now
+        self._groups: dict[int, list[tuple[int, int]]] = {}  # _group_slots' cache
 
     def _on_config(self, i: int, data: bytes) -> None:
         head = CONFIG_REQ.head(data) if len(data) == CONFIG_REQ.length else {}

@@ -9,28 +9,46 @@ import numpy as np
 from sea_modules.protocol import FEEDBACK, TELEMETRY, State, Status, TelemetryPage
 
 _FB_FIELDS = {f.name: f for f in FEEDBACK.fields}
+_VALUES = [_FB_FIELDS[name] for name in ("position", "deflection", "torque")]
+# the three value fields' encodings as columns, to encode them in one pass (Field.to_raw_array)
+_SCALE = np.array([[f.scale] for f in _VALUES])
+_LO, _HI = np.array([[f.lo] for f in _VALUES]), np.array([[f.hi] for f in _VALUES])
+_KEEP = [f.keep for f in _VALUES]
+# the status bits that follow from the state alone, by state
+_STATE_BITS = np.zeros(max(State) + 1, dtype=np.int64)
+_STATE_BITS[int(State.ENABLED)] = int(Status.ENABLED)
+_STATE_BITS[int(State.FAULT)] = int(Status.FAULT)
+_STATE_BITS[int(State.ESTOP)] = int(Status.ESTOP)
 
 
 class Reporting:
     """Mixed into ModuleFirmware: uses its state arrays, `config`, `nodes` and `send`."""
 
     def status_bits(self, sensors) -> np.ndarray:
+        """ENABLED, FAULT and ESTOP from the state; WATCHDOG (a SAFE that the watchdog caused),
+        LIMIT (the setpoint clipped, or the torque limit met while ENABLED) and STALE."""
         st = self.state
-        bits = np.where(st == int(State.ENABLED), int(Status.ENABLED), 0)
-        bits |= np.where(st == int(State.FAULT), int(Status.FAULT), 0)
-        bits |= np.where(self.safe_watchdog, int(Status.WATCHDOG), 0)
-        bits |= np.where(self.limited | (sensors.torque_saturated & (st == int(State.ENABLED))),
-                         int(Status.LIMIT), 0)
-        bits |= np.where(st == int(State.ESTOP), int(Status.ESTOP), 0)
-        bits |= np.where(~self.fresh_setpoint, int(Status.STALE), 0)
+        bits = _STATE_BITS[st]
+        bits |= self.safe_watchdog * int(Status.WATCHDOG)
+        bits |= (self.limited | (sensors.torque_saturated & (st == int(State.ENABLED)))) \
+            * int(Status.LIMIT)
+        bits |= ~self.fresh_setpoint * int(Status.STALE)
         return bits
 
     def _send_feedback(self, sensors, heard: np.ndarray) -> None:
         deflection = sensors.motor_angle - sensors.output_angle
+        values = np.array([sensors.output_angle, deflection, self.config["spring_k"] * deflection])
+        raw = np.clip(np.rint(values / _SCALE), _LO, _HI)  # Field.to_raw_array, three at once
+        nan = np.isnan(values)
+        if nan.any():
+            for row, keep in enumerate(_KEEP):
+                if nan[row].any():
+                    if keep is None:
+                        raise ValueError(f"field {_VALUES[row].name!r} has no keep value; got NaN")
+                    raw[row, nan[row]] = keep
+        raw = raw.astype(np.int64)
         rec = np.empty(self.n, dtype=FEEDBACK.dtype)
-        rec["position"] = _FB_FIELDS["position"].to_raw_array(sensors.output_angle)
-        rec["deflection"] = _FB_FIELDS["deflection"].to_raw_array(deflection)
-        rec["torque"] = _FB_FIELDS["torque"].to_raw_array(self.config["spring_k"] * deflection)
+        rec["position"], rec["deflection"], rec["torque"] = raw
         rec["status"] = self.status_bits(sensors)
         rec["cycle"] = self.cycle
         payload = rec.tobytes()

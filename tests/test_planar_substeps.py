@@ -16,8 +16,12 @@ N = 18
 
 def _run(compiled: bool, seconds: float, pushes=()) -> np.ndarray:
     """Everything a period leaves behind, a row per 10 ms period: the modules' sensors, the
-    springs' rest angles, the pegs' forces and torques, the contacts, the centre of mass."""
-    be = PlanarBackend(lattice(0.15, "hex"), compiled=compiled)
+    springs' rest angles, the pegs' forces and torques, the contacts, the centre of mass and
+    the modules' positions. Not compiled: nothing compiled at all (SEA_SIM_NUMPY)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SEA_SIM_NUMPY", "0" if compiled else "1")
+        be = PlanarBackend(lattice(0.15, "hex"))
+    assert (be._compiled is not None) == compiled
     for p in pushes:
         be.add_push(p)
     rows = []
@@ -34,7 +38,8 @@ def _run(compiled: bool, seconds: float, pushes=()) -> np.ndarray:
         rows.append(np.concatenate([
             s.output_angle, s.motor_angle, s.output_velocity, s.motor_velocity,
             s.torque_saturated, s.motor_temperature, be.world.rest, m.contact_force.ravel(),
-            m.external_torque, [m.peg_contacts], be.centre_of_mass()]))
+            m.external_torque, [m.peg_contacts], be.centre_of_mass(),
+            be.module_positions().ravel()]))
     return np.array(rows)
 
 
@@ -53,7 +58,7 @@ def test_the_compiled_loop_is_built():
 @needs_compiled
 def test_compiled_and_numpy_substeps_give_the_same_bits():
     a, b = _run(False, 10.0), _run(True, 10.0)
-    assert a[:, -3].sum() > 500  # the pegs were touched: the contact sums were exercised
+    assert a[:, -39].sum() > 500  # the pegs were touched: the contact sums were exercised
     sat = slice(4 * N, 5 * N)
     assert a[:, sat].any() and not a[:, sat].all()  # the torque limit bit, and let go
     assert np.array_equal(a, b), np.abs(a - b).max()
@@ -76,7 +81,7 @@ def test_a_pushed_period_goes_the_numpy_way_with_the_same_result():
 
 @needs_compiled
 def test_the_numpy_loop_can_be_chosen(monkeypatch):
-    monkeypatch.setenv("SEA_PLANAR_NUMPY", "1")
+    monkeypatch.setenv("SEA_SIM_NUMPY", "1")
     assert not substeps.compiled_available()
     assert PlanarBackend(random_board(1))._compiled is None
 

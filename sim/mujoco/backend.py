@@ -19,11 +19,12 @@ from ..motor import SeaMotors
 from ..robots import SNAKE18, RobotSpec
 from .model import compile_model, prefix
 from .scene import SLAB_Z0, World3D
+from .substeps import CompiledPeriod, compiled_available, numpy_period
 
 
 class MujocoBackend(PhysicsBackend, GroundTruth):
     def __init__(self, world: World3D | None = None, spec: RobotSpec = SNAKE18, *,
-                 servo_rate: float = 200.0, initial_joints=None):
+                 servo_rate: float = 200.0, initial_joints=None, compiled: bool = True):
         self.spec = spec
         self.n = spec.n_modules
         self.world = world or World3D("flat")
@@ -53,6 +54,7 @@ class MujocoBackend(PhysicsBackend, GroundTruth):
             self.motors.theta_m = q.copy()
             self.motors.target = q.copy()
         mujoco.mj_forward(self.model, self.data)
+        self._compiled = CompiledPeriod(self) if compiled and compiled_available() else None
         self.time = 0.0
         self.path = [self.centre_of_mass()]
         self.times = [0.0]
@@ -68,21 +70,24 @@ class MujocoBackend(PhysicsBackend, GroundTruth):
 
     def step(self, dt: float) -> None:
         steps = max(1, int(round(dt / self.physics_dt)))
-        model, data, motors, k, qadr = self.model, self.data, self.motors, self.k, self._qadr
-        theta = data.qpos[qadr]
-        motors.begin()
-        platform, h = self._platform, self.physics_dt
-        for i in range(steps):
-            if platform is not None:  # the slab's top, flush with the floor until it rises
-                data.mocap_pos[0, 2] = SLAB_Z0 + platform.z(self.time + (i + 1) * h)
-            data.ctrl[:] = k * (motors.drive(theta, h) - theta)
-            mujoco.mj_step(model, data)
-            theta = data.qpos[qadr]
-            motors.backdrive(theta)
-        motors.end(theta, dt)
+        theta = self.data.qpos[self._qadr]
+        self.motors.begin()
+        if self._compiled is not None:
+            theta = self._compiled.run(theta, steps, self.physics_dt)
+        else:
+            theta = numpy_period(self, theta, steps, self.physics_dt)
+        self.motors.end(theta, dt)
         self.time += steps * self.physics_dt
         self.path.append(self.centre_of_mass())
         self.times.append(self.time)
+
+    def slab_heights(self, steps: int, h: float) -> list:
+        """The platform slab's top at the end of each of the next substeps (None each, with no
+        platform)."""
+        p = self._platform
+        if p is None:
+            return [None] * steps
+        return [SLAB_Z0 + p.z(self.time + (i + 1) * h) for i in range(steps)]
 
     def sense(self) -> Sensors:
         return self.motors.sensors(self.joint_angles(), self.joint_rates())

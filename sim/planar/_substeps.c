@@ -16,6 +16,8 @@
 #include <Python.h>
 #include <stdint.h>
 
+#include "substeps.h"
+
 typedef struct { double x, y; } cpVect;
 typedef void cpSpace, cpBody, cpConstraint, cpArbiter;
 typedef void (*arbiter_fn)(cpArbiter *, void *);
@@ -30,12 +32,10 @@ static struct {
     int (*count)(cpArbiter *);
     cpVect (*point_a)(cpArbiter *, int);
     cpVect (*point_b)(cpArbiter *, int);
+    cpVect (*body_position)(cpBody *);
+    cpVect (*local_to_world)(cpBody *, cpVect);
     int bound;
 } cp;
-
-/* numpy's maximum and minimum: NaN in either gives NaN. */
-static inline double np_max(double a, double b) { return (a >= b || a != a) ? a : b; }
-static inline double np_min(double a, double b) { return (a <= b || a != a) ? a : b; }
 
 typedef struct {
     cpBody **links;
@@ -79,9 +79,9 @@ static void on_arbiter(cpArbiter *arb, void *data)
 
 static PyObject *bind(PyObject *self, PyObject *args)
 {
-    unsigned long long f[9];
-    if (!PyArg_ParseTuple(args, "KKKKKKKKK", &f[0], &f[1], &f[2], &f[3], &f[4], &f[5], &f[6],
-                          &f[7], &f[8]))
+    unsigned long long f[11];
+    if (!PyArg_ParseTuple(args, "KKKKKKKKKKK", &f[0], &f[1], &f[2], &f[3], &f[4], &f[5], &f[6],
+                          &f[7], &f[8], &f[9], &f[10]))
         return NULL;
     cp.space_step = (void (*)(cpSpace *, double))(uintptr_t)f[0];
     cp.set_rest = (void (*)(cpConstraint *, double))(uintptr_t)f[1];
@@ -92,17 +92,10 @@ static PyObject *bind(PyObject *self, PyObject *args)
     cp.count = (int (*)(cpArbiter *))(uintptr_t)f[6];
     cp.point_a = (cpVect (*)(cpArbiter *, int))(uintptr_t)f[7];
     cp.point_b = (cpVect (*)(cpArbiter *, int))(uintptr_t)f[8];
+    cp.body_position = (cpVect (*)(cpBody *))(uintptr_t)f[9];
+    cp.local_to_world = (cpVect (*)(cpBody *, cpVect))(uintptr_t)f[10];
     cp.bound = 1;
     Py_RETURN_NONE;
-}
-
-static int need(Py_buffer *b, Py_ssize_t bytes, const char *name)
-{
-    if (b->len != bytes) {
-        PyErr_Format(PyExc_ValueError, "%s: %zd bytes, expected %zd", name, b->len, bytes);
-        return 0;
-    }
-    return 1;
 }
 
 /* period(space, springs, links, steps, h, servo_rate, any_limp, collect,
@@ -130,25 +123,22 @@ static PyObject *period(PyObject *self, PyObject *args)
     PyObject *result = NULL;
     Py_ssize_t n_joints = springs.len / (Py_ssize_t)sizeof(uintptr_t);
     Py_ssize_t n_links = links.len / (Py_ssize_t)sizeof(uintptr_t);
-    Py_ssize_t n = theta.len / (Py_ssize_t)sizeof(double), nb = n * (Py_ssize_t)sizeof(double);
-    if (!(n_links == n_joints + 1 && n == 2 * n_joints && need(&theta_m, nb, "theta_m")
-          && need(&sat, n, "sat") && need(&acc, 3 * n_links * (Py_ssize_t)sizeof(double), "acc")
-          && need(&rest, n_joints * (Py_ssize_t)sizeof(double), "rest")
-          && need(&target, nb, "target") && need(&vff, nb, "velocity_ff")
-          && need(&vmax, nb, "speed_limit") && need(&reach, nb, "reach") && need(&limp, n, "limp"))) {
-        if (!PyErr_Occurred())
-            PyErr_SetString(PyExc_ValueError, "need n_links = n_joints + 1 and 2 n_joints modules");
+    Py_ssize_t n = theta.len / (Py_ssize_t)sizeof(double);
+    sea_motors motors;
+    if (n_links != n_joints + 1 || n != 2 * n_joints) {
+        PyErr_SetString(PyExc_ValueError, "need n_links = n_joints + 1 and 2 n_joints modules");
         goto done;
     }
+    if (!(sea_motors_on(&motors, n, &theta_m, &sat, &target, &vff, &vmax, &reach, &limp,
+                        any_limp, servo_rate)
+          && need(&acc, 3 * n_links * (Py_ssize_t)sizeof(double), "acc")
+          && need(&rest, n_joints * (Py_ssize_t)sizeof(double), "rest")))
+        goto done;
     {
         cpSpace *space = (cpSpace *)(uintptr_t)space_ptr;
         cpConstraint **spring = (cpConstraint **)springs.buf;
         cpBody **link = (cpBody **)links.buf;
-        double *th = (double *)theta.buf, *m = (double *)theta_m.buf, *rs = (double *)rest.buf;
-        const double *tg = (const double *)target.buf, *ff = (const double *)vff.buf;
-        const double *vm = (const double *)vmax.buf, *rc = (const double *)reach.buf;
-        const unsigned char *lp = (const unsigned char *)limp.buf;
-        unsigned char *st = (unsigned char *)sat.buf;
+        double *th = (double *)theta.buf, *rs = (double *)rest.buf, *m = motors.theta_m;
         double angle[64];
         contacts_t contacts = {link, n_links, (double *)acc.buf, 0};
         if (n_links > 64) {
@@ -157,13 +147,8 @@ static PyObject *period(PyObject *self, PyObject *args)
         }
         Py_BEGIN_ALLOW_THREADS
         for (int s = 0; s < steps; s++) {
-            for (Py_ssize_t i = 0; i < n; i++) { /* SeaMotors.drive */
-                double rate = np_min(np_max(ff[i] + servo_rate * (tg[i] - m[i]), -vm[i]), vm[i]);
-                double free_ = m[i] + rate * h;
-                double held = np_min(np_max(free_, th[i] - rc[i]), th[i] + rc[i]);
-                st[i] |= held != free_;
-                m[i] = (any_limp && lp[i]) ? th[i] : held;
-            }
+            for (Py_ssize_t i = 0; i < n; i++)
+                sea_drive(&motors, i, th[i], h);
             for (Py_ssize_t j = 0; j < n_joints; j++) {
                 rs[j] = m[2 * j];
                 cp.set_rest(spring[j], rs[j]);
@@ -175,11 +160,8 @@ static PyObject *period(PyObject *self, PyObject *args)
                 angle[l] = cp.body_angle(link[l]);
             for (Py_ssize_t j = 0; j < n_joints; j++)
                 th[2 * j] = angle[j + 1] - angle[j];
-            for (Py_ssize_t i = 0; i < n; i++) { /* SeaMotors.backdrive */
-                double held = np_min(np_max(m[i], th[i] - rc[i]), th[i] + rc[i]);
-                st[i] |= held != m[i];
-                m[i] = (any_limp && lp[i]) ? th[i] : held;
-            }
+            for (Py_ssize_t i = 0; i < n; i++)
+                sea_backdrive(&motors, i, th[i]);
         }
         Py_END_ALLOW_THREADS
         result = PyLong_FromLong(contacts.count);
@@ -190,13 +172,51 @@ done:
     return result;
 }
 
+/* points(bodies, local_x, out): out[i] = the world position of the point (local_x[i], 0) of
+ * body bodies[i], as pymunk's Body.local_to_world gives it (a body may repeat); local_x None:
+ * the bodies' positions, as Body.position. */
+static PyObject *points(PyObject *self, PyObject *args)
+{
+    Py_buffer bodies, out, local = {0};
+    PyObject *local_obj;
+    if (!cp.bound) {
+        PyErr_SetString(PyExc_RuntimeError, "bind() the Chipmunk functions first");
+        return NULL;
+    }
+    if (!PyArg_ParseTuple(args, "y*Ow*", &bodies, &local_obj, &out))
+        return NULL;
+    PyObject *result = NULL;
+    Py_ssize_t n = bodies.len / (Py_ssize_t)sizeof(uintptr_t);
+    if (local_obj != Py_None && PyObject_GetBuffer(local_obj, &local, PyBUF_SIMPLE) < 0)
+        goto done;
+    if (!need(&out, 2 * n * (Py_ssize_t)sizeof(double), "out")
+        || (local.obj && !need(&local, n * (Py_ssize_t)sizeof(double), "local_x")))
+        goto done;
+    {
+        cpBody **body = (cpBody **)bodies.buf;
+        const double *x = (const double *)local.buf;
+        double *o = (double *)out.buf;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            cpVect p = x ? cp.local_to_world(body[i], (cpVect){x[i], 0.0})
+                         : cp.body_position(body[i]);
+            o[2 * i] = p.x;
+            o[2 * i + 1] = p.y;
+        }
+    }
+    result = Py_NewRef(Py_None);
+done:
+    PyBuffer_Release(&bodies);
+    PyBuffer_Release(&out);
+    if (local.obj)
+        PyBuffer_Release(&local);
+    return result;
+}
+
 static PyMethodDef methods[] = {
+    {"points", points, METH_VARARGS, "points(bodies, local_x or None, out): world positions"},
     {"bind", bind, METH_VARARGS, "bind(*addresses): Chipmunk's functions, as integers"},
     {"period", period, METH_VARARGS, "one control period of substeps (see the file's comment)"},
     {NULL, NULL, 0, NULL},
 };
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_substeps",
-                                    "The planar snake's substep loop, compiled.", -1, methods};
-
-PyMODINIT_FUNC PyInit__substeps(void) { return PyModule_Create(&module); }
+SEA_SUBSTEPS_MODULE("The planar snake's substep loop, compiled.", methods)

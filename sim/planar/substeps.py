@@ -17,10 +17,10 @@ The Python around Chipmunk cost about 30 us a substep against the step's 7 to 10
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 from pymunk._chipmunk import ffi, lib
+
+from .. import compiled
 
 try:
     from . import _substeps
@@ -29,13 +29,13 @@ except ImportError:  # built without a C compiler: the numpy loop does it all
 
 _FUNCTIONS = ("cpSpaceStep", "cpDampedRotarySpringSetRestAngle", "cpBodyGetAngle",
               "cpSpaceEachCachedArbiter", "cpArbiterGetBodies", "cpArbiterTotalImpulse",
-              "cpArbiterGetCount", "cpArbiterGetPointA", "cpArbiterGetPointB")
+              "cpArbiterGetCount", "cpArbiterGetPointA", "cpArbiterGetPointB",
+              "cpBodyGetPosition", "cpBodyLocalToWorld")
 
 
 def compiled_available() -> bool:
-    """Whether the compiled loop is built and not switched off (SEA_PLANAR_NUMPY=1 runs the
-    numpy loop, to compare the two)."""
-    return _substeps is not None and os.environ.get("SEA_PLANAR_NUMPY", "") in ("", "0")
+    """Whether the compiled loop is built and not switched off (sim.compiled)."""
+    return _substeps is not None and compiled.wanted()
 
 
 def _address(cdata) -> int:
@@ -89,3 +89,27 @@ class CompiledPeriod:
         for _ in range(steps):  # the world's clocks, added up as its own step does
             w.time += h
             w._elapsed += h
+
+
+class BodyPoints:
+    """The world positions of fixed points on bodies, (n, 2): point i is (local_x[i], 0) in
+    body i's frame (bodies may repeat), or with local_x None the bodies' positions. One compiled
+    call where built, else pymunk's `local_to_world` and `position`; the same numbers."""
+
+    def __init__(self, bodies, local_x=None):
+        self.bodies = list(bodies)
+        self.local_x = None if local_x is None else [float(x) for x in local_x]
+        self._compiled = compiled_available()
+        if self._compiled:
+            self._ptrs = np.array([_address(b._body) for b in self.bodies], dtype=np.uintp)
+            self._x = None if local_x is None else np.array(self.local_x)
+
+    def __call__(self) -> np.ndarray:
+        if self._compiled:
+            out = np.empty((len(self.bodies), 2))
+            _substeps.points(self._ptrs, self._x, out)
+            return out
+        if self.local_x is None:
+            return np.array([tuple(b.position) for b in self.bodies])
+        return np.array([tuple(b.local_to_world((x, 0.0)))
+                         for b, x in zip(self.bodies, self.local_x)])

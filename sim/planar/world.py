@@ -49,6 +49,7 @@ from ..robots import SNAKE18, RobotSpec
 from .contacts import PegContacts
 from .pegs import PegArray
 from .push import Push
+from .substeps import BodyPoints
 
 GROUND_FRICTION = 0.25
 FOOT = 0.5  # share of a pair module's mass on its foot (the friction point)
@@ -119,6 +120,12 @@ class PlanarWorld:
         if [self._link_of.get(b.id) for b in self.bodies] != list(range(self.n_links)):
             raise RuntimeError("pymunk's body order is not the order the links were added in")
         self._contacts = PegContacts(self.space, self._link_of, self.n_links)
+        L = spec.module_length
+        self._link_points = BodyPoints(self.bodies)
+        self._joint_points = BodyPoints(self.bodies[1:], self.link_length[1:] / 2)
+        self._module_points = BodyPoints(
+            [self.bodies[i] for i, g in enumerate(groups) for _ in g],
+            [o for g in groups for o in ([0.0] if len(g) == 1 else [L / 2, -L / 2])])
         self.rest = np.zeros(self.n_joints)  # the motor angles the springs pull towards
         self._now: tuple[np.ndarray, np.ndarray] | None = None
         self.pegs = pegs.clear_of((tail_x, 0.0), (head_x, 0.0), r + clearance)
@@ -257,21 +264,15 @@ class PlanarWorld:
             _SET_REST(spring, a)
 
     def link_positions(self) -> np.ndarray:
-        return np.array([tuple(b.position) for b in self.bodies])
+        return self._link_points()
 
     def module_positions(self) -> np.ndarray:
         """(18, 2) centres of the modules, head first."""
-        out = []
-        for body, g in zip(self.bodies, self.link_modules):
-            L = self.spec.module_length
-            offsets = [0.0] if len(g) == 1 else [L / 2, -L / 2]
-            out.extend(tuple(body.local_to_world((o, 0.0))) for o in offsets)
-        return np.array(out)
+        return self._module_points()
 
     def joint_positions(self) -> np.ndarray:
         """(9, 2) world positions of the yaw joints (the head end of each child link)."""
-        return np.array([tuple(self.bodies[j + 1].local_to_world(
-            (self.link_length[j + 1] / 2, 0.0))) for j in range(self.n_joints)])
+        return self._joint_points()
 
     def centre_of_mass(self) -> np.ndarray:
         return (self.link_mass[:, None] * self.link_positions()).sum(0) / self.link_mass.sum()

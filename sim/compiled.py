@@ -1,0 +1,14 @@
+"""Whether the compiled substep loops run (sim/planar/substeps.py, sim/mujoco/substeps.py).
+
+They are built by setup.py where a C compiler is found, and give the numpy loops' results bit
+for bit. SEA_SIM_NUMPY=1 in the environment runs the numpy loops instead, to compare the two
+or to rule the compiled code out.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def wanted() -> bool:
+    return os.environ.get("SEA_SIM_NUMPY", "") in ("", "0")
