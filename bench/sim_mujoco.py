@@ -1,16 +1,23 @@
 """Benchmark of the 3-D snake in MuJoCo (issue 7), real-time factor.
 
-    python bench/sim_mujoco.py [--seconds 30] [--seed 1] [--json]
+    python bench/sim_mujoco.py [--seconds 30] [--seed 1] [--repeats 3] [--json]
 
 1. Through the bus: `ModuleGroup.cycle()` over the in-process bus (`sim.inprocess`, what
    `sea control --sim` uses) to `SimulatedModules` answering from a `MujocoBackend` on the rock
    pile `rocks:SEED` (lockstep, 100 Hz control, 1 kHz physics), the three-window controller
    closing the loop on the reported torques. Real-time factor = simulated time / wall time.
 2. Baseline, same process: the same commands replayed straight into a fresh backend (MuJoCo
-   and the module motors, no bus, firmware or driver), and bare `mj_step` calls alone.
+   and the module motors, no bus, firmware or driver), with the compiled substep loop
+   (sim/mujoco/_substeps.c) and with the numpy one. Bare `mj_step` is timed call by call
+   inside the numpy run, so on exactly the states every path goes through (compiled and numpy
+   give the same trajectory bit for bit). Every figure is also given over bare `mj_step`
+   (issue 15's targets: x15 for the snake, x30 for the hexapod, through the bus).
 
 3. The same two figures for the hexapod standing on `platform` (the slab rises 3 cm at 4 s)
    under `hexapod-level`, fig9's controller.
+
+Each path runs `--repeats` times, the paths taking turns, and the median of each is reported
+(this machine's speed drifts by a third within minutes).
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import argparse
 import json
 import platform
 import time
+import types
 
 import mujoco
 import numpy as np
@@ -27,6 +35,7 @@ from controller.registry import build
 from sea_modules import ModuleGroup
 from sim.signals import POSITION
 from sim.inprocess import pair
+from sim.mujoco import substeps as substeps_module
 from sim.mujoco.backend import MujocoBackend
 from sim.mujoco.worlds import parse_world_3d
 from sim.server import SimulatedModules
@@ -34,11 +43,12 @@ from sim.server import SimulatedModules
 N, DT = 18, 0.01
 
 
-def _backend(world: str, robot: str, ctl):
+def _backend(world: str, robot: str, ctl, compiled: bool = True):
     from sim.robots import ROBOTS
     spec = ROBOTS[robot]
     q = ctl.reset(0.0) if robot == "hexapod12" else None  # the hexapod starts standing
-    return MujocoBackend(parse_world_3d(world), spec, initial_joints=q), spec.n_modules
+    return MujocoBackend(parse_world_3d(world), spec, initial_joints=q,
+                         compiled=compiled), spec.n_modules
 
 
 def through_the_bus(seconds: float, world: str, robot: str = "snake18",
@@ -65,22 +75,41 @@ def through_the_bus(seconds: float, world: str, robot: str = "snake18",
 
 
 def physics_only(commands: list, world: str, robot: str = "snake18",
-                 controller: str = "three-windows") -> dict:
-    be, n = _backend(world, robot, build(controller))
+                 controller: str = "three-windows", compiled: bool = True) -> dict:
+    """The commands replayed into a fresh backend; the numpy run also times each mj_step."""
+    be, n = _backend(world, robot, build(controller), compiled)
     ones = np.ones(n)
-    t0 = time.perf_counter()
-    for theta in commands:
-        be.command(np.full(n, POSITION), theta, 0 * ones, 6 * ones, 7 * ones)
-        be.step(DT)
-    wall = time.perf_counter() - t0
-    steps = 2000
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(be.model, be.data)
-    bare = (time.perf_counter() - t0) / steps
+    engine = [0.0, 0]
+
+    def timed(model, data):
+        t = time.perf_counter()
+        mujoco.mj_step(model, data)
+        engine[0] += time.perf_counter() - t
+        engine[1] += 1
+    if not compiled:
+        substeps_module.mujoco = types.SimpleNamespace(mj_step=timed)
+    try:
+        t0 = time.perf_counter()
+        for theta in commands:
+            be.command(np.full(n, POSITION), theta, 0 * ones, 6 * ones, 7 * ones)
+            be.step(DT)
+        wall = time.perf_counter() - t0
+    finally:
+        substeps_module.mujoco = mujoco
     simulated = len(commands) * DT
-    return {"rtf": simulated / wall, "step_us_mean": wall / len(commands) * 1e6,
-            "mj_step_us": bare * 1e6, "rtf_mj_step_alone": be.physics_dt / bare}
+    out = {"wall_s": wall, "rtf": simulated / wall, "step_us_mean": wall / len(commands) * 1e6}
+    if not compiled:
+        out["mj_step_us"] = engine[0] / engine[1] * 1e6
+        out["rtf_mj_step_alone"] = be.physics_dt / (engine[0] / engine[1])
+    return out
+
+
+def over_bare(bus: dict, physics: dict, numpy_physics: dict) -> dict:
+    """Each path's time per 10 ms period over ten bare mj_steps'."""
+    floor = 10 * numpy_physics["mj_step_us"]
+    return {"through_the_bus": bus["cycle_us_mean"] / floor,
+            "physics_only": physics["step_us_mean"] / floor,
+            "physics_only_numpy_substeps": numpy_physics["step_us_mean"] / floor}
 
 
 def main() -> None:
@@ -89,32 +118,59 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each path (median kept)")
     args = ap.parse_args()
     world = f"rocks:{args.seed}"
-    bus, commands = through_the_bus(args.seconds, world)
     hexa = ("platform", "hexapod12", "hexapod-level")
-    hbus, hcommands = through_the_bus(args.seconds, *hexa)
+    runs: dict[str, list[dict]] = {}
+    for _ in range(args.repeats):  # the paths take turns: the machine's drift hits them alike
+        bus, commands = through_the_bus(args.seconds, world)
+        hbus, hcommands = through_the_bus(args.seconds, *hexa)
+        for name, run in {
+                "through_the_bus": lambda: bus,
+                "physics_only": lambda: physics_only(commands, world),
+                "physics_only_numpy_substeps":
+                    lambda: physics_only(commands, world, compiled=False),
+                "hexapod_through_the_bus": lambda: hbus,
+                "hexapod_physics_only": lambda: physics_only(hcommands, *hexa),
+                "hexapod_physics_only_numpy_substeps":
+                    lambda: physics_only(hcommands, *hexa, compiled=False)}.items():
+            runs.setdefault(name, []).append(run())
+    m = {name: sorted(r, key=lambda x: x["wall_s"])[len(r) // 2] for name, r in runs.items()}
     result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
                          f"{platform.machine()}, mujoco {mujoco.__version__}",
-              "target_rtf": 10.0, "through_the_bus": bus,
-              "physics_only": physics_only(commands, world),
-              "hexapod": {"through_the_bus": hbus,
-                          "physics_only": physics_only(hcommands, *hexa)}}
+              "repeats": args.repeats, "target_rtf": 15.0, "through_the_bus": m["through_the_bus"],
+              "physics_only": m["physics_only"],
+              "physics_only_numpy_substeps": m["physics_only_numpy_substeps"],
+              "hexapod": {"target_rtf": 30.0, "through_the_bus": m["hexapod_through_the_bus"],
+                          "physics_only": m["hexapod_physics_only"],
+                          "physics_only_numpy_substeps":
+                              m["hexapod_physics_only_numpy_substeps"]}}
+    for r in (result, result["hexapod"]):
+        r["over_bare_mj_step"] = over_bare(r["through_the_bus"], r["physics_only"],
+                                           r["physics_only_numpy_substeps"])
+    bus = result["through_the_bus"]
     if args.json:
         print(json.dumps(result, indent=2))
         return
-    p = result["physics_only"]
+    p, pn = result["physics_only"], result["physics_only_numpy_substeps"]
     print(f"3-D snake18 on rocks:{args.seed}, {args.seconds:g} s simulated, 100 Hz control, "
           f"1 kHz physics ({result['machine']})")
     print(f"  through the in-process bus: x{bus['rtf']:.1f} real time ({bus['cycle_us_mean']:.0f} "
           f"us per cycle)")
     print(f"  physics only, same commands: x{p['rtf']:.1f} ({p['step_us_mean']:.0f} us per 10 ms "
-          f"step); bare mj_step {p['mj_step_us']:.1f} us (x{p['rtf_mj_step_alone']:.1f})")
-    h, hp = result["hexapod"]["through_the_bus"], result["hexapod"]["physics_only"]
+          f"step; numpy substeps x{pn['rtf']:.1f}); bare mj_step {pn['mj_step_us']:.1f} us "
+          f"(x{pn['rtf_mj_step_alone']:.1f})")
+    hx = result["hexapod"]
+    h, hp, hn = hx["through_the_bus"], hx["physics_only"], hx["physics_only_numpy_substeps"]
     print(f"  hexapod12 on platform (hexapod-level): x{h['rtf']:.1f} through the bus "
-          f"({h['cycle_us_mean']:.0f} us per cycle); physics only x{hp['rtf']:.1f}; bare mj_step "
-          f"{hp['mj_step_us']:.1f} us")
-    print(f"  target: x{result['target_rtf']:.0f} through the bus (the snake on rocks)")
+          f"({h['cycle_us_mean']:.0f} us per cycle); physics only x{hp['rtf']:.1f} (numpy "
+          f"substeps x{hn['rtf']:.1f}); bare mj_step {hn['mj_step_us']:.1f} us")
+    for name, r in (("snake", result), ("hexapod", hx)):
+        print(f"  {name} over bare mj_step: " + ", ".join(
+            f"{k.replace('_', ' ')} x{v:.2f}" for k, v in r["over_bare_mj_step"].items())
+            + f" (target x{r['target_rtf']:.0f} real time through the bus)")
+    print(f"  medians of {args.repeats} runs each")
 
 
 if __name__ == "__main__":

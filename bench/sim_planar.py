@@ -1,6 +1,6 @@
 """Benchmark of the planar simulator (issue 4): real-time factor of the 18-module snake.
 
-    python bench/sim_planar.py [--seconds 60] [--seed 1] [--json]
+    python bench/sim_planar.py [--seconds 60] [--seed 1] [--repeats 3] [--json]
 
 1. Through the bus: `ModuleGroup.cycle()` over python-can's virtual bus to `SimulatedModules`
    answering from a `PlanarBackend` in their own thread (random peg board, lockstep, 100 Hz
@@ -10,11 +10,17 @@
    Then the same through `sim.inprocess`, the bus the embedded simulator uses: the modules
    answer in the sender's thread, with no simulator thread.
 2. Physics only, same process, same commands replayed straight into a fresh backend: the
-   real-time factor of the pymunk world and the module motors with no bus, firmware or driver.
-3. The daemon's own run, as `sea control --sim pegs:SEED` makes it (lockstep, MCAP log with
-   raw frames), and the bare engine: Chipmunk's `space.step` ten times a period on the same
-   world, nothing around it. Every figure is also given as its time per period over the bare
-   engine's, measured in the same invocation (issue 15: x40 is a ratio of 2.5).
+   real-time factor of the pymunk world and the module motors with no bus, firmware or driver,
+   with the compiled substep loop (sim/planar/_substeps.c) and with the numpy one.
+3. The daemon's own run, as `sea control --sim pegs:SEED` makes it (lockstep), with the MCAP
+   log and its raw frames and without a log.
+4. The bare engine: Chipmunk's own steps, timed one by one inside the numpy physics-only run,
+   so on exactly the states every path goes through (the compiled and numpy loops give the same
+   trajectory bit for bit). Every figure is also given as its time per period over the bare
+   engine's (issue 15: x40 real time is a ratio of 2.5).
+
+This machine's speed drifts by a third within minutes (BENCHMARKS.md, issue 15), so each path
+runs `--repeats` times, the paths taking turns, and the median of each is reported.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from sea_modules.bus import open_bus
 from sim.signals import POSITION
 from sim.inprocess import pair
 from sim.planar import PlanarBackend, random_board
+from sim.planar import world as world_module
 from sim.server import SimulatedModules
 
 N, DT = 18, 0.01
@@ -84,39 +91,52 @@ def through_the_bus(seconds: float, seed: int, in_process: bool = False) -> tupl
             "progress_m": be.progress(2 * math.pi, 3.0).progress_m}, commands
 
 
-def physics_only(commands: list, seed: int) -> dict:
-    be = PlanarBackend(random_board(seed))
-    t0 = time.perf_counter()
-    for cmd in commands:
-        be.command(np.full(N, POSITION), cmd, np.zeros(N), np.full(N, 6.0), np.full(N, 7.0))
-        be.step(DT)
-    wall = time.perf_counter() - t0
+def physics_only(commands: list, seed: int, compiled: bool = True) -> dict:
+    """The commands replayed into a fresh backend. The numpy run also times Chipmunk's own
+    steps (`bare_period_us`): the bare engine on this very trajectory."""
+    be = PlanarBackend(random_board(seed), compiled=compiled)
+    engine = [0.0]
+    if not compiled:
+        space_step = world_module._SPACE_STEP
+
+        def timed(space, h):
+            t = time.perf_counter()
+            space_step(space, h)
+            engine[0] += time.perf_counter() - t
+        world_module._SPACE_STEP = timed
+    try:
+        t0 = time.perf_counter()
+        for cmd in commands:
+            be.command(np.full(N, POSITION), cmd, np.zeros(N), np.full(N, 6.0), np.full(N, 7.0))
+            be.step(DT)
+        wall = time.perf_counter() - t0
+    finally:
+        if not compiled:
+            world_module._SPACE_STEP = space_step
     simulated = len(commands) * DT
-    return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
-            "step_us_mean": wall / len(commands) * 1e6}
+    out = {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
+           "step_us_mean": wall / len(commands) * 1e6}
+    if not compiled:
+        out["bare_period_us"] = engine[0] / len(commands) * 1e6
+    return out
 
 
-def bare_engine(periods: int, seed: int) -> dict:
-    """Chipmunk alone: ten 1 ms steps a period of the same board's world, motors frozen."""
-    space = PlanarBackend(random_board(seed)).world.space
-    t0 = time.perf_counter()
-    for _ in range(periods * 10):
-        space.step(DT / 10)
-    wall = time.perf_counter() - t0
-    return {"wall_s": wall, "period_us": wall / periods * 1e6}
-
-
-def daemon_run(seconds: float, seed: int) -> dict:
-    """`sea control --sim pegs:SEED --duration SECONDS --log ...` (the ramps are included)."""
+def daemon_run(seconds: float, seed: int, log: bool = True) -> dict:
+    """`sea control --sim pegs:SEED --duration SECONDS [--log ...]` (the ramps included)."""
     import tempfile
 
     from tools.daemon.session import Session, run_session
     with tempfile.TemporaryDirectory() as folder:
         s = run_session(Session(build("three-windows"), sim=f"pegs:{seed}", duration=seconds,
-                                ramp=2.0, log=f"{folder}/run.mcap"))
+                                ramp=2.0, log=f"{folder}/run.mcap" if log else None))
     simulated = s["simulated_or_run_time_s"]
     return {"simulated_s": simulated, "wall_s": s["wall_s"], "rtf": simulated / s["wall_s"],
             "period_us": s["wall_s"] / simulated * DT * 1e6}
+
+
+def median_run(runs: list[dict]) -> dict:
+    """The run with the median wall time (its own figures, not a mix of several runs')."""
+    return sorted(runs, key=lambda r: r["wall_s"])[len(runs) // 2]
 
 
 def main() -> None:
@@ -125,21 +145,35 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0, help="simulated time")
     ap.add_argument("--seed", type=int, default=1, help="random peg board")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of each path (median kept)")
     args = ap.parse_args()
-    bus, commands = through_the_bus(args.seconds, args.seed)
-    inproc, _ = through_the_bus(args.seconds, args.seed, in_process=True)
+    runs: dict[str, list[dict]] = {}
+    for _ in range(args.repeats):  # the paths take turns: the machine's drift hits them alike
+        bus, commands = through_the_bus(args.seconds, args.seed)
+        paths = {"through_the_bus": lambda: bus,
+                 "through_the_in_process_bus":
+                     lambda: through_the_bus(args.seconds, args.seed, in_process=True)[0],
+                 "physics_only": lambda: physics_only(commands, args.seed),
+                 "physics_only_numpy_substeps":
+                     lambda: physics_only(commands, args.seed, compiled=False),
+                 "daemon_run": lambda: daemon_run(args.seconds, args.seed),
+                 "daemon_run_without_log": lambda: daemon_run(args.seconds, args.seed, log=False)}
+        for name, run in paths.items():
+            runs.setdefault(name, []).append(run())
     result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
                          f"{platform.machine()}, pymunk {pymunk.version}",
-              "target_rtf": 30.0, "through_the_bus": bus, "through_the_in_process_bus": inproc,
-              "physics_only": physics_only(commands, args.seed),
-              "daemon_run": daemon_run(args.seconds, args.seed),
-              "bare_engine": bare_engine(len(commands), args.seed)}
-    floor = result["bare_engine"]["period_us"]
-    result["over_bare_engine"] = {
-        "through_the_bus": bus["cycle_us_mean"] / floor,
-        "through_the_in_process_bus": inproc["cycle_us_mean"] / floor,
-        "physics_only": result["physics_only"]["step_us_mean"] / floor,
-        "daemon_run": result["daemon_run"]["period_us"] / floor}
+              "target_rtf": 40.0, "repeats": args.repeats}
+    result.update({name: median_run(r) for name, r in runs.items()})
+    bare = float(np.median([r["bare_period_us"] for r in runs["physics_only_numpy_substeps"]]))
+    result["bare_engine"] = {"period_us": bare, "timed": "inside the numpy physics-only runs"}
+    floor = bare
+    per_period = {"through_the_bus": "cycle_us_mean", "through_the_in_process_bus":
+                  "cycle_us_mean", "physics_only": "step_us_mean",
+                  "physics_only_numpy_substeps": "step_us_mean", "daemon_run": "period_us",
+                  "daemon_run_without_log": "period_us"}
+    result["over_bare_engine"] = {name: result[name][key] / floor
+                                  for name, key in per_period.items()}
+    bus = result["through_the_bus"]
     if args.json:
         print(json.dumps(result, indent=2))
         return
@@ -153,16 +187,20 @@ def main() -> None:
     print(f"  through the in-process bus (sim.inprocess, the embedded simulator's): "
           f"x{i['rtf']:.1f} real time ({i['cycle_us_mean']:.0f} us per cycle); physics "
           f"{100 * i['physics_share']:.0f} % of it")
+    pn = result["physics_only_numpy_substeps"]
     print(f"  physics only, same commands: x{p['rtf']:.1f} real time ({p['step_us_mean']:.0f} us "
-          f"per 10 ms step)")
-    d, r = result["daemon_run"], result["over_bare_engine"]
+          f"per 10 ms step); with the numpy substeps x{pn['rtf']:.1f} ({pn['step_us_mean']:.0f} "
+          f"us)")
+    d, dn, r = result["daemon_run"], result["daemon_run_without_log"], result["over_bare_engine"]
     print(f"  the daemon's run (sea control --sim, log with raw frames): x{d['rtf']:.1f} real "
-          f"time ({d['period_us']:.0f} us per period)")
-    print(f"  bare engine (Chipmunk's steps alone): {floor:.0f} us per period, x"
-          f"{DT * 1e6 / floor:.0f} real time")
+          f"time ({d['period_us']:.0f} us per period); without a log x{dn['rtf']:.1f} "
+          f"({dn['period_us']:.0f} us)")
+    print(f"  bare engine (Chipmunk's steps alone, on the same trajectory): {floor:.0f} us per "
+          f"period, x{DT * 1e6 / floor:.0f} real time")
     print("  over the bare engine: " + ", ".join(f"{k.replace('_', ' ')} x{v:.1f}"
                                                  for k, v in r.items()))
-    print(f"  target: x{result['target_rtf']:.0f} through the bus")
+    print(f"  medians of {args.repeats} runs each; target: x{result['target_rtf']:.0f} real "
+          f"time through the in-process bus (a ratio of {DT * 1e6 / 40 / floor:.1f} here)")
 
 
 if __name__ == "__main__":
