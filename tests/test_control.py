@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections import Counter
 import signal
 import socket
@@ -191,11 +192,13 @@ def test_sigterm_mid_run_finishes_the_log(tmp_path):
 
 @pytest.mark.slow
 def test_sigkill_mid_run_then_recover(tmp_path, capsys):
+    """Killed with its log writer (the whole process group), a run leaves an unfinished log that
+    reads up to its last chunk and that `sea log recover` finishes."""
     log, fixed = tmp_path / "killed.mcap", tmp_path / "fixed.mcap"
     proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
-               *STALL_PROOF)
+               *STALL_PROOF, start_new_session=True)
     wait_for_messages(log, "/joints", 300)
-    proc.kill()
+    os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     assert not is_finished(log)
     assert main(["log", "info", str(log)]) == 0  # reads an unfinished file
@@ -207,6 +210,25 @@ def test_sigkill_mid_run_then_recover(tmp_path, capsys):
         summary = make_reader(f).get_summary()
     assert summary.statistics.message_count >= 300 * 3
     assert {c.topic for c in summary.channels.values()} >= {"/joints", "/shape", "/loop"}
+
+
+@pytest.mark.slow
+def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path):
+    """SIGKILL to the daemon alone: the log writer sees its pipe close and finishes the file,
+    which then has a summary and everything handed over before the kill."""
+    log = tmp_path / "orphan.mcap"
+    proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
+               *STALL_PROOF)
+    wait_for_messages(log, "/joints", 300)
+    proc.kill()
+    proc.wait(timeout=10)
+    end = time.time() + 10
+    while not is_finished(log) and time.time() < end:
+        time.sleep(0.1)
+    assert is_finished(log)
+    from mcap.reader import make_reader
+    with open(log, "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count >= 300 * 3
 
 
 @pytest.fixture
@@ -330,38 +352,47 @@ def test_the_hexapod_world_served_by_sea_sim_in_another_process(hub, tmp_path):
 
 
 def test_the_log_backlog_is_bounded_and_loses_nothing(tmp_path):
-    """A producer faster than the writer (a lockstep run) waits for it rather than grow the
-    queue without end; every message still reaches the file."""
-    from tools.mcaplog import BACKLOG, McapLog
+    """A producer faster than the writer (a lockstep run) waits for it rather than grow its
+    batch or the pipe without end; every message still reaches the file."""
+    from tools.mcaplog import BATCH, McapLog
     log = McapLog(tmp_path / "b.mcap")
     joints = {k: [0.123456789] * 18 for k in ("setpoint", "position", "deflection", "torque")}
-    deepest = 0
-    for k in range(5 * BACKLOG):
+    deepest, n = 0, 20000
+    for k in range(n):
         log.write("/joints", k * 0.01, joints)
-        deepest = max(deepest, log._queue.qsize())
+        deepest = max(deepest, len(log._batch))
     log.close()
-    assert BACKLOG // 2 <= deepest <= BACKLOG + 1  # it filled up, and no further
-    assert sum(1 for t, _, _ in read_messages(tmp_path / "b.mcap") if t == "/joints") \
-        == 5 * BACKLOG
+    assert deepest == BATCH - 1  # handed over at BATCH, never more kept
+    assert sum(1 for t, _, _ in read_messages(tmp_path / "b.mcap") if t == "/joints") == n
 
 
 def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):
-    from tools.mcaplog import BACKLOG, McapLog
+    from tools.mcaplog import McapLog
     log = McapLog(tmp_path / "d.mcap")
-    log._file.close()  # the disk went away under the writer
+    log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "before"})
+    log.flush()
+    log._proc.kill()  # the writer went away
     with pytest.raises(RuntimeError, match="writing .*d.mcap failed"):
-        for k in range(100 * BACKLOG):
+        for k in range(200000):
             log.write("/events", k * 0.01, {"level": "info", "kind": "x", "text": "y" * 500})
 
 
-def test_a_log_written_in_the_callers_thread_holds_what_the_writer_thread_writes(tmp_path):
-    """Lockstep runs write the log in the loop's thread (no writer thread to win the GIL back
-    from after each of pymunk's C calls): the file is the same, record for record."""
+def test_a_log_that_cannot_be_opened_says_why(tmp_path):
+    from tools.mcaplog import McapLog
+    log = McapLog(tmp_path / "missing" / "x.mcap")
+    with pytest.raises(RuntimeError, match="x.mcap failed: FileNotFoundError"):
+        log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "y"})
+        log.close()
+
+
+def test_the_writer_process_writes_what_the_callers_thread_writes(tmp_path):
+    """The same messages written by the writer process and in the caller's thread
+    (`process=False`, as `recover` writes) give the same file contents, record for record."""
     from tools.mcaplog import McapLog, read_metadata
     paths = []
-    for background in (True, False):
-        path = tmp_path / f"log-{background}.mcap"
-        log = McapLog(path, {"run": {"robot": "snake18"}}, background=background)
+    for process in (True, False):
+        path = tmp_path / f"log-{process}.mcap"
+        log = McapLog(path, {"run": {"robot": "snake18"}}, process=process)
         for k in range(3000):
             log.write("/joints", k * 0.01, {"setpoint": [k * 1e-3] * 18})
             if k % 50 == 0:

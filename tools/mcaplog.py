@@ -1,100 +1,80 @@
-"""MCAP run logs (docs/daemon.md, "Logs"): JSON-schema channels Foxglove plots without extensions.
+"""MCAP run logs (docs/daemon.md, "Logs"): JSON-schema channels Foxglove plots without
+extensions (the channels and the encoding: `tools.logfile`).
 
-Writing stays off the control loop's hot path. The loop hands each message (topic, time,
-dict) to a queue. A writer thread encodes it to JSON and adds it to the file. The queue is
-bounded (BACKLOG messages): when the writer falls that far behind, `write` waits for it rather
-than drop a message or let memory grow. A lockstep run, which outpaces the writer, is then paced
-by it; a realtime run waits only if the disk stalls, and the loop counts the overruns.
+Writing stays off the control loop's core. `McapLog.write` keeps each message (topic, time,
+dict) as it is and hands them over in batches (64 messages or 50 ms, whichever comes first),
+pickled, to a writer process (`tools.logwriter`) that encodes the JSON and writes the file.
+The pipe holds about a megabyte: when the writer falls that far behind (a lockstep run outpaces
+it, or the disk stalls), `write` waits for it rather than drop a message or let memory grow. A
+writer that died is an error at the next hand-over, not a hang. `process=False` writes in the
+caller's thread instead (`recover`, and where a process cannot be started).
 
-The file is written in chunks of 32 KiB (zstd). A completed chunk is flushed to disk, so a
-SIGKILL loses at most the chunk being filled. `recover` rebuilds a finished, indexed file from
-every complete chunk of a killed one. `read_messages` reads a file's records linearly, which
-also works on a file that is still being written or was never finished (with mcap 1.6,
-`get_summary()` fails on those, and mcap's NonSeekingReader sorts, so it reads the whole file
-before it yields anything).
+Kills: the file is written in chunks of 32 KiB (zstd), and a completed chunk is flushed to disk.
+A killed daemon leaves the writer to finish the file, less the batch not yet handed over; if the
+writer is killed too, `recover` rebuilds a finished, indexed file from every complete chunk.
+`read_messages` reads a file's records linearly, which also works on a file that is still being
+written or was never finished (with mcap 1.6, `get_summary()` fails on those, and mcap's
+NonSeekingReader sorts, so it reads the whole file before it yields anything).
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
-import queue
-import threading
+import pickle
+import select
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 from mcap.records import Channel, Header, Message, Metadata
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
 
-CHUNK = 32 * 1024
-BATCH = 32  # messages the writer takes at once before it hands the GIL back
-BACKLOG = 2048  # messages queued at most (a few MB); bench/soak.py measured why
+from .logfile import CHUNK, SCHEMAS, LogFile
+from .logwriter import LENGTH
 
-_ARRAY = {"type": "array", "items": {"type": "number"}}
-SCHEMAS = {
-    "/joints": {"title": "sea.Joints", "type": "object", "properties": {
-        "setpoint": _ARRAY, "position": _ARRAY, "deflection": _ARRAY, "torque": _ARRAY,
-        "status": {"type": "array", "items": {"type": "integer"}},
-        "fresh": {"type": "array", "items": {"type": "boolean"}}}},
-    "/shape": {"title": "sea.Shape", "type": "object", "properties": {
-        "names": {"type": "array", "items": {"type": "string"}}, "sigma_0": _ARRAY,
-        "sigma_d": _ARRAY, "force": _ARRAY, "projected": _ARRAY}},
-    "/loop": {"title": "sea.Loop", "type": "object", "properties": {
-        "cycle": {"type": "integer"},
-        "phase": {"type": "string", "description": "start, run (control) or stop (ramp-out)"},
-        "execution": {"type": "number"}, "lateness": {"type": "number"},
-        "period": {"type": "number"}, "realtime": {"type": "boolean"},
-        "skipped": {"type": "integer", "description": "periods skipped after this cycle"},
-        "missing": {"type": "integer", "description": "modules without usable feedback"},
-        "implausible": {"type": "integer"}, "limited": {"type": "integer"}}},
-    "/events": {"title": "sea.Event", "type": "object", "properties": {
-        "level": {"type": "string"}, "kind": {"type": "string"}, "text": {"type": "string"}}},
-    "/can": {"title": "sea.CanFrames", "type": "object", "properties": {
-        "frames": {"type": "array", "items": {"type": "array"},
-                   "description": "[time s, arbitration id, data hex] per frame"}}},
-    "/world": {"title": "sea.World", "type": "object", "properties": {
-        "modules": {"type": "array", "items": _ARRAY}, "com": _ARRAY}},
-}
+__all__ = ["CHUNK", "SCHEMAS", "McapLog", "check_readable", "is_finished", "read_messages",
+           "read_metadata", "recover"]
+
+BATCH = 64  # messages handed to the writer at once
+BATCH_AGE = 0.05  # s: or when the oldest waiting is this old (a realtime run's data on disk)
+PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux): seconds of a 500 Hz run's log
+ANSWER_WITHIN = 60.0  # s: the writer opens the file, or finishes it, within this
 
 
 class McapLog:
-    """A run log being written. `write` is cheap and thread-safe; `close` finishes the file.
-
-    `background` (the default) encodes and writes in a thread of its own, so a realtime loop
-    never waits on the disk. A lockstep run has no deadline, and there the thread only costs:
-    each of pymunk's C calls lets go of the GIL and must win it back from the writer.
-    `background=False` writes in the caller's thread instead."""
+    """A run log being written. `write` is cheap; `close` finishes the file and raises if the
+    writer failed."""
 
     def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None,
-                 background: bool = True):
+                 process: bool = True):
         self.path = Path(path)
-        self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, chunk_size=CHUNK, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="shape-compliance")
-        self._channels: dict[str, int] = {}
-        for topic, schema in SCHEMAS.items():
-            sid = self._writer.register_schema(schema["title"], "jsonschema",
-                                               json.dumps(schema).encode())
-            self._channels[topic] = self._writer.register_channel(topic, "json", sid)
-        for name, data in (metadata or {}).items():
-            self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()  # C, lock-free put: the fast path
-        self._room = threading.Condition()  # the slow path, only when the backlog is full
-        self._full = False
         self.written = 0
-        self.error: BaseException | None = None
-        self._inline = None if background else threading.Lock()
-        self._written_bytes = 0
-        self._thread = threading.Thread(target=self._drain, name="McapLog", daemon=True)
-        if background:
-            self._thread.start()
+        self._batch: list = []
+        self._batch_start = 0.0
+        self._proc = None
+        self._ready = False
+        self._inline = None if process else LogFile(self.path, metadata)
+        if process:
+            # the writer's imports (about 0.1 s) overlap the daemon's discovery: its "ready"
+            # is read at the first hand-over
+            self._proc = subprocess.Popen([sys.executable, "-m", "tools.logwriter"],
+                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            try:
+                fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+            except (AttributeError, OSError):
+                pass  # not Linux, or above /proc/sys/fs/pipe-max-size: the default 64 KiB
+            meta = {name: {k: str(v) for k, v in data.items()}
+                    for name, data in (metadata or {}).items()}
+            self._send(pickle.dumps((str(self.path), meta)))
 
     def write(self, topic: str, t: float, message) -> None:
         """Queue one message at time t (s, the run's clock): a dict, or for /can a list of
-        (time s, arbitration id, data bytes), which the writer thread turns into JSON."""
-        if topic not in self._channels:
-            raise ValueError(f"no channel {topic!r}; channels: {', '.join(self._channels)}")
+        (time s, arbitration id, data bytes), which the writer turns into JSON."""
+        if topic not in SCHEMAS:
+            raise ValueError(f"no channel {topic!r}; channels: {', '.join(SCHEMAS)}")
         self._put((topic, t, message))
 
     def add_metadata(self, name: str, data: dict) -> None:
@@ -103,80 +83,72 @@ class McapLog:
         self._put((None, name, {k: str(v) for k, v in data.items()}))
 
     def _put(self, item) -> None:
-        """Queue an item. With BACKLOG items waiting, first wait until the writer has drained
-        half of them; a dead writer is an error, not a hang. Without a background thread,
-        write it now."""
         if self._inline is not None:
-            with self._inline:
-                self._write(self._writer, self._channels, item)
-                self._flush_chunks()
+            self._inline.write(item)
+            self._inline.flush_chunks()
+            self.written += item[0] is not None
             return
-        if self._queue.qsize() >= BACKLOG:
-            with self._room:
-                self._full = True
-                while self._queue.qsize() >= BACKLOG // 2:
-                    if not self._thread.is_alive():
-                        raise RuntimeError(f"writing {self.path} failed: {self.error!r}") \
-                            from self.error
-                    self._room.wait(0.5)
-        self._queue.put(item)
+        batch = self._batch
+        if not batch:
+            self._batch_start = time.perf_counter()
+        batch.append(item)
+        if len(batch) >= BATCH or time.perf_counter() - self._batch_start >= BATCH_AGE:
+            self.flush()
 
-    def _make_room(self) -> None:
-        """Writer side: wake a waiting `_put` once half the backlog is written."""
-        if self._full and self._queue.qsize() < BACKLOG // 2:
-            with self._room:
-                self._full = False
-                self._room.notify_all()
+    def flush(self) -> None:
+        """Hand what is waiting to the writer now."""
+        if self._proc is None or not self._batch:
+            return
+        batch, self._batch = self._batch, []
+        self._send(pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL))
+        self.written += sum(1 for item in batch if item[0] is not None)
+        if not self._ready:
+            self._ready = "ready" in self._answer()
 
-    def _drain(self) -> None:
-        """The writer thread: encode and write what is queued, a batch at a time."""
-        w, chan = self._writer, self._channels
+    def _send(self, payload: bytes) -> None:
         try:
-            while True:
-                batch = [self._queue.get()]
-                while len(batch) < BATCH:
-                    try:
-                        batch.append(self._queue.get_nowait())
-                    except queue.Empty:
-                        break
-                self._make_room()
-                for item in batch:
-                    if item is None:
-                        return
-                    self._write(w, chan, item)
-                self._flush_chunks()
-                # hand the GIL back after each batch: a loop thread waiting for it would
-                # otherwise wait for the switch interval while this thread encodes
-                time.sleep(0)
-        except BaseException as exc:  # surfaced by close()
-            self.error = exc
+            self._proc.stdin.write(LENGTH.pack(len(payload)) + payload)
+            self._proc.stdin.flush()
+        except (BrokenPipeError, ValueError):
+            self._failed()
 
-    def _flush_chunks(self) -> None:
-        """A chunk went out: put it on the disk (a killed run keeps every finished chunk)."""
-        if self._file.tell() != self._written_bytes:
-            self._file.flush()
-            self._written_bytes = self._file.tell()
+    def _answer(self) -> dict:
+        """The writer's next answer; a writer that died, failed or went silent is an error."""
+        if not select.select([self._proc.stdout], [], [], ANSWER_WITHIN)[0]:
+            self._proc.kill()
+            self._failed(f"the log writer did not answer within {ANSWER_WITHIN:g} s")
+        try:
+            answer = pickle.load(self._proc.stdout)
+        except (EOFError, pickle.UnpicklingError):
+            answer = {}
+        if "error" in answer or not answer:
+            self._failed(answer.get("error"))
+        return answer
 
-    def _write(self, w: Writer, chan: dict[str, int], item) -> None:
-        topic, t, message = item
-        if topic is None:  # a metadata record: (None, name, data)
-            w.add_metadata(t, message)
-            return
-        ns = int(round(t * 1e9))
-        if isinstance(message, list):  # raw /can frames (t, id, bytes): JSON here
-            message = {"frames": [[round(ft, 6), fid, data.hex()] for ft, fid, data in message]}
-        w.add_message(chan[topic], ns, json.dumps(message).encode(), ns)
-        self.written += 1
+    def _failed(self, why: str | None = None) -> None:
+        if why is None and not self._proc.stdout.closed:
+            try:  # what it said before it went, if anything
+                why = pickle.load(self._proc.stdout).get("error")
+            except Exception:
+                why = None
+        code = self._proc.wait()
+        raise RuntimeError(f"writing {self.path} failed: "
+                           f"{why or f'the log writer exited with {code}'}")
 
     def close(self) -> None:
         """Write what is queued, the summary and the footer."""
-        if self._thread.is_alive():
-            self._queue.put(None)  # past any backlog: close never waits on a full queue
-            self._thread.join()
-        self._writer.finish()
-        self._file.close()
-        if self.error is not None:
-            raise RuntimeError(f"writing {self.path} failed: {self.error!r}") from self.error
+        if self._inline is not None:
+            self._inline.finish()
+            return
+        if self._proc.stdin.closed:
+            return
+        self.flush()
+        self._send(b"")  # the end
+        self._proc.stdin.close()
+        if not self._ready:
+            self._answer()
+        self._answer()  # {"written": N}
+        self._proc.wait()
 
 
 def _records(path: str | Path):
@@ -225,7 +197,7 @@ def is_finished(path: str | Path) -> bool:
 def recover(src: str | Path, dst: str | Path) -> int:
     """Rewrite every readable message (and the metadata) of `src` into a finished `dst`;
     returns the number of messages."""
-    log = McapLog(dst, read_metadata(src))
+    log = McapLog(dst, read_metadata(src), process=False)
     count = 0
     for topic, t, message in read_messages(src):
         if topic in SCHEMAS:

@@ -93,13 +93,12 @@ def run_session(s: Session, stop: threading.Event | None = None,
     if s.mode != "lockstep":
         # A thread waiting for the GIL asks its holder to drop it after the switch interval,
         # 5 ms by default: a whole period at 200 Hz. The loop shares the process with the
-        # driver's receiver and the log writer, so ask sooner.
+        # driver's receiver, so ask sooner.
         sys.setswitchinterval(0.0005)
     end = Ending(backend, hooks.until, stop)
     log = capture = None
     try:  # the bus is open first: one that will not open leaves no log behind
-        log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata),
-                      background=s.mode != "lockstep") if s.log else None
+        log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata)) if s.log else None
         if log and s.can_log:
             capture = _Capture(log, bus, sim, s.bus)
         return _run(s, bus, sim, backend, log, capture, end, stop)

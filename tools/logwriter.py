@@ -1,0 +1,80 @@
+"""The log writer process: `python -m tools.logwriter`, started by `tools.mcaplog.McapLog`.
+
+It does the log's encoding and writing on a core of its own, so the control loop only hands
+over plain Python objects (pickled in batches). The way a ROS recorder runs beside the nodes it
+records. The loop no longer pays for the JSON and MCAP encoding (about 200 us a cycle at
+100 Hz in the same thread, BENCHMARKS.md), and no writer thread competes with it for the GIL.
+
+The pipe, on stdin: frames of a 4-byte little-endian length and a pickle. The first holds
+(path, metadata); each later one, a list of items for `LogFile.write`. An empty frame or the end
+of stdin finishes the file. So does the parent's death: its end of the pipe closes, and a killed
+daemon leaves a finished log (less the batch it had not yet handed over).
+
+Answers, on stdout: one pickle, `{"ready": True}` once the file is open, then at the end
+`{"written": N}` or `{"error": "..."}`. SIGINT and SIGTERM are ignored: a Ctrl-C or a systemd
+stop reaches the whole process group, and the daemon then closes its log itself. The writer
+finishes when the daemon does.
+"""
+
+from __future__ import annotations
+
+import pickle
+import signal
+import struct
+import sys
+
+from .logfile import LogFile
+
+LENGTH = struct.Struct("<I")
+
+
+def read_frame(stream) -> bytes | None:
+    """One frame's payload; None at the end of the stream (or a torn last frame)."""
+    head = stream.read(LENGTH.size)
+    if len(head) < LENGTH.size:
+        return None
+    (n,) = LENGTH.unpack(head)
+    data = stream.read(n)
+    return data if len(data) == n else None
+
+
+def answer(out, message: dict) -> None:
+    out.write(pickle.dumps(message))
+    out.flush()
+
+
+def serve(inp, out) -> int:
+    first = read_frame(inp)
+    if first is None:
+        return 0  # the parent went before it said anything
+    try:
+        path, metadata = pickle.loads(first)
+        log = LogFile(path, metadata)
+    except Exception as exc:
+        answer(out, {"error": f"{type(exc).__name__}: {exc}"})
+        return 1
+    answer(out, {"ready": True})
+    try:
+        while True:
+            frame = read_frame(inp)
+            if not frame:
+                break
+            for item in pickle.loads(frame):
+                log.write(item)
+            log.flush_chunks()
+        log.finish()
+    except Exception as exc:  # the disk, most likely: the parent reports it
+        answer(out, {"error": f"{type(exc).__name__}: {exc}"})
+        return 1
+    answer(out, {"written": log.written})
+    return 0
+
+
+def main() -> int:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    return serve(sys.stdin.buffer, sys.stdout.buffer)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
