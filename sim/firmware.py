@@ -139,7 +139,8 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
         c = self.config
         enabled = self.state == int(State.ENABLED)
         safe_hold = (self.state == int(State.SAFE)) & (c["safe_mode"] == int(SafeMode.DAMPED_HOLD))
-        target = np.clip(self.setpoint, c["position_min"], c["position_max"])
+        # np.clip's bits, without its Python wrapper's cost
+        target = np.minimum(np.maximum(self.setpoint, c["position_min"]), c["position_max"])
         self.limited = enabled & (target != self.setpoint)
         motor_target = np.where(enabled, target + self.torque_ff / c["spring_k"], self.hold)
         mode = np.where(enabled | safe_hold, POSITION, LIMP)

@@ -95,5 +95,5 @@ class SeaMotors:
             output_velocity=np.array(omega_o, dtype=float), motor_velocity=self.omega_m.copy(),
             torque_saturated=self.saturated.copy(), motor_temperature=self.temperature.copy(),
             board_temperature=self.ambient + 0.3 * (self.temperature - self.ambient),
-            current=current, voltage=self.supply - 0.05 * np.abs(current).sum() * np.ones(self.n),
+            current=current, voltage=np.full(self.n, self.supply - 0.05 * np.abs(current).sum()),
         )

@@ -14,6 +14,9 @@ from sea_modules.protocol import GROUP_POS, POS_CMD, InvalidFrame, State
 _GP_FIELD = GROUP_POS.fields[0]  # the four slots are alike: little-endian int16 each
 _GP_STRUCT = struct.Struct("<4h")
 assert [f.type for f in GROUP_POS.fields] == ["i16"] * 4 and GROUP_POS.length == 8
+assert len({(f.keep, f.lo, f.hi, f.choices, f.scale) for f in GROUP_POS.fields}) == 1
+assert _GP_FIELD.choices is None
+_GP_KEEP, _GP_LO, _GP_HI = _GP_FIELD.keep, _GP_FIELD.lo, _GP_FIELD.hi
 
 
 def _group_raw(data: bytes) -> tuple[int, ...] | None:
@@ -22,8 +25,8 @@ def _group_raw(data: bytes) -> tuple[int, ...] | None:
     if len(data) != GROUP_POS.length:
         return None
     raws = _GP_STRUCT.unpack(data)
-    for f, r in zip(GROUP_POS.fields, raws):
-        if not f.valid(r):
+    for r in raws:  # Field.valid, for the slots' common field
+        if not (r == _GP_KEEP or _GP_LO <= r <= _GP_HI):
             return None
     return raws
 

@@ -37,15 +37,16 @@ class Supervision:
             for i in np.flatnonzero(expired):
                 self._fault_frame(i, FaultCode.WATCHDOG, int(idle[i] * 1000))
         stuck = self._stuck_encoders(sensors)
-        if stuck.any():
+        if stuck is not None:
             self._trip(stuck, FaultCode.ENCODER, now, wall,  # detail: deflection in urad
                        np.abs(sensors.motor_angle - sensors.output_angle) * 1e6)
         temperature = sensors.motor_temperature
-        hot = (temperature > OVER_TEMPERATURE_C) & (self.state != int(State.FAULT)) \
-            & (self.state != int(State.ESTOP))
+        hot = temperature > OVER_TEMPERATURE_C
+        if hot.any():
+            hot &= (self.state != int(State.FAULT)) & (self.state != int(State.ESTOP))
         if hot.any():
             self._trip(hot, FaultCode.OVER_TEMPERATURE, now, wall, temperature * 100)
-        return bool(expired.any() or stuck.any() or hot.any())
+        return bool(expired.any() or stuck is not None or hot.any())
 
     def _trip(self, mask: np.ndarray, code: FaultCode, now: float, wall: float,
               detail: np.ndarray) -> None:
@@ -55,15 +56,18 @@ class Supervision:
         for i in np.flatnonzero(mask):
             self._fault_frame(i, code, int(detail[i]))
 
-    def _stuck_encoders(self, sensors: Sensors) -> np.ndarray:
+    def _stuck_encoders(self, sensors: Sensors) -> np.ndarray | None:
         """Modules driving their motor whose output reading has not changed since the last
         sample while the deflection it implies is beyond what the motor can wind the spring to
-        (PLAUSIBLE x torque_limit / spring_k)."""
+        (PLAUSIBLE x torque_limit / spring_k); None when there is none."""
         still = sensors.output_angle == self._enc_output
         self._enc_output = sensors.output_angle.copy()
+        if not still.any():  # every reading moved: nothing is stuck (the usual case)
+            return None
         driving = (self.state == int(State.ENABLED)) | (self.state == int(State.SAFE))
         bound = PLAUSIBLE * self.config["torque_limit"] / self.config["spring_k"]
-        return driving & still & (np.abs(sensors.motor_angle - sensors.output_angle) > bound)
+        stuck = driving & still & (np.abs(sensors.motor_angle - sensors.output_angle) > bound)
+        return stuck if stuck.any() else None
 
     def bus_off(self, mask: np.ndarray, going_off: bool, seconds: float, now: float,
                 wall: float) -> None:

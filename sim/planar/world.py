@@ -127,6 +127,8 @@ class PlanarWorld:
             [self.bodies[i] for i, g in enumerate(groups) for _ in g],
             [o for g in groups for o in ([0.0] if len(g) == 1 else [L / 2, -L / 2])])
         self.rest = np.zeros(self.n_joints)  # the motor angles the springs pull towards
+        # (joint, link): the link is behind the joint, on the tail side
+        self._behind = np.arange(self.n_links)[None, :] > np.arange(self.n_joints)[:, None]
         self._now: tuple[np.ndarray, np.ndarray] | None = None
         self.pegs = pegs.clear_of((tail_x, 0.0), (head_x, 0.0), r + clearance)
         for c in self.pegs.centres:
@@ -313,7 +315,7 @@ class PlanarWorld:
         self.pushes.append(push)
 
     def _reset_accumulators(self) -> None:
-        self._push = [[0.0, 0.0, 0.0] for _ in range(self.n_links)]
+        self._push = np.zeros((self.n_links, 3))  # the pushes' impulses: x, y, moment
         self._elapsed = 0.0
 
     def step(self, h: float) -> None:
@@ -327,10 +329,7 @@ class PlanarWorld:
                 body.apply_force_at_world_point((fx, fy), body.position)
                 jx, jy = fx * h, fy * h
                 px, py = body.position
-                acc = self._push[push.link]
-                acc[0] += jx
-                acc[1] += jy
-                acc[2] += px * jy - py * jx
+                self._push[push.link] += (jx, jy, px * jy - py * jx)
         if self.drag:
             self._apply_drag()
         if self._checked:
@@ -361,15 +360,15 @@ class PlanarWorld:
         the load the paper's friction offset F_offset stands for."""
         impulse, contacts = self._contacts.take()
         dt = self._elapsed or 1.0
-        contact, push = impulse / dt, np.array(self._push) / dt
+        contact = impulse / dt
         force = contact[:, :2]  # the pegs' alone
-        total = contact + push
+        total = contact + self._push / dt if self.pushes else contact
         moment = total[:, 2]
         r = self.joint_positions()
-        # moment about joint j of link l's forces: M_l - r_j x F_l
+        # moment about joint j of link l's forces: M_l - r_j x F_l; joint j's tail: l > j
         fx, fy = total[None, :, 0], total[None, :, 1]
         about = moment[None, :] - (r[:, 0:1] * fy - r[:, 1:2] * fx)
-        tail = np.array([about[j, j + 1:].sum() for j in range(self.n_joints)])
+        tail = np.where(self._behind, about, 0.0).sum(axis=1)
         active = [p for p in self.pushes if p.start <= self.time and p.end > self.time - dt]
         out = StepMeasurement(force, tail, contacts, active)
         self._reset_accumulators()
