@@ -79,7 +79,7 @@ class SeaMotors:
     def end(self, theta_o: np.ndarray, dt: float) -> None:
         """Finish a physics step of dt seconds: motor speed, saturation flags, winding heat."""
         self.omega_m = (self.theta_m - self._start) / dt
-        self.saturated = self._sat & ~self.limp
+        self.saturated = self._sat & ~self._limp  # the mode held since begin()
         loss = (self.torque(theta_o) / self.kt) ** 2 * self.r_winding
         self.temperature += dt * (loss * self.r_thermal
                                   - (self.temperature - self.ambient)) / self.tau_thermal

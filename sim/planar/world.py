@@ -101,6 +101,7 @@ class PlanarWorld:
         groups = [[0]] + [[2 * j - 1, 2 * j] for j in range(1, self.n_joints)] + [[n_mod - 1]]
         self.link_modules = groups
         self.link_mass = np.array([m * len(g) for g in groups])
+        self._mass_column, self._total_mass = self.link_mass[:, None], self.link_mass.sum()
         self.link_length = np.array([L * len(g) for g in groups])
         self.joint_offset = L * (2 * np.arange(self.n_joints) + 1)  # from the head, straight
 
@@ -277,7 +278,7 @@ class PlanarWorld:
         return self._joint_points()
 
     def centre_of_mass(self) -> np.ndarray:
-        return (self.link_mass[:, None] * self.link_positions()).sum(0) / self.link_mass.sum()
+        return (self._mass_column * self.link_positions()).sum(0) / self._total_mass
 
     def spring_torque(self) -> np.ndarray:
         """k (motor - joint angle): the torque each elastic element carries."""
