@@ -7,8 +7,9 @@ the embedded simulator (planar world, simulated modules on an in-process virtual
 `--seconds` of control, once without a log and once writing the MCAP log (all channels,
 raw frames included). Reported: p50 / p99 lateness of each cycle's start against its absolute
 deadline, overruns (periods skipped), p50 / p99 execution time (cycle start to setpoints
-computed: feedback wait included) and process CPU per cycle (the loop, the driver's receiver,
-the simulator and the log writer together).
+computed: feedback wait included) and the daemon process's CPU per cycle (the loop, the driver's
+receiver and the simulator; since issue 15 the log writer is a process of its own, whose CPU
+is not in it: `time.process_time` counts this process only).
 
 Baselines, measured in the same invocation:
 - for logging, the run without a log at the same rate;

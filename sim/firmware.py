@@ -16,9 +16,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from sea_modules.protocol import (
-    CONFIG_REQ, CONFIG_RSP, FAULT, GROUP_POS, HEARTBEAT, ID_ASSIGN, ID_RSP, NMT, POS_CMD,
-    PROTOCOL_VERSION, REGISTERS, SYNC, ConfigOp, ConfigStatus, FaultCode, InvalidFrame, Nmt,
-    SafeMode, State, classify,
+    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, ID_ASSIGN, ID_RSP, NMT,
+    POS_CMD, PROTOCOL_VERSION, REGISTERS, SYNC, ConfigOp, ConfigStatus, FaultCode, InvalidFrame,
+    Nmt, SafeMode, State, classify,
 )
 from sea_modules.protocol.registers import BY_ADDRESS
 
@@ -255,6 +255,7 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
     def _index_nodes(self) -> None:
         """Node id -> column, and the GROUP_POS slots built from it (again after an ID_ASSIGN)."""
         self.col = {int(node): i for i, node in enumerate(self.nodes)}
+        self._feedback_ids = (FEEDBACK.base_id | self.nodes).tolist()
         self._groups: dict[int, list[tuple[int, int]]] = {}  # _group_slots' cache
 
     def _on_config(self, i: int, data: bytes) -> None:

@@ -4,6 +4,8 @@ TELEMETRY pages."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sea_modules.protocol import FEEDBACK, TELEMETRY, State, Status, TelemetryPage
@@ -38,13 +40,15 @@ class Reporting:
     def _send_feedback(self, sensors, heard: np.ndarray) -> None:
         deflection = sensors.motor_angle - sensors.output_angle
         values = np.array([sensors.output_angle, deflection, self.config["spring_k"] * deflection])
-        raw = np.clip(np.rint(values / _SCALE), _LO, _HI)  # Field.to_raw_array, three at once
-        nan = np.isnan(values)
-        if nan.any():
+        # Field.to_raw_array, three at once (np.clip's bits without its wrapper's cost)
+        raw = np.minimum(np.maximum(np.rint(values / _SCALE), _LO), _HI)
+        if not math.isfinite(values.sum()):  # a NaN (or an infinity) somewhere: look closer
+            nan = np.isnan(values)
             for row, keep in enumerate(_KEEP):
                 if nan[row].any():
                     if keep is None:
-                        raise ValueError(f"field {_VALUES[row].name!r} has no keep value; got NaN")
+                        raise ValueError(f"field {_VALUES[row].name!r} has no keep value; "
+                                         f"got NaN")
                     raw[row, nan[row]] = keep
         raw = raw.astype(np.int64)
         rec = np.empty(self.n, dtype=FEEDBACK.dtype)
@@ -52,9 +56,8 @@ class Reporting:
         rec["status"] = self.status_bits(sensors)
         rec["cycle"] = self.cycle
         payload = rec.tobytes()
-        ids = (FEEDBACK.base_id | self.nodes).tolist()
-        send = self.send
-        for i in np.flatnonzero(heard).tolist():
+        ids, send = self._feedback_ids, self.send
+        for i in range(self.n) if heard is self._everyone else np.flatnonzero(heard).tolist():
             send(ids[i], payload[8 * i:8 * i + 8])
 
     def _send_telemetry(self, sensors, heard: np.ndarray) -> None:
