@@ -403,3 +403,27 @@ def test_the_writer_process_writes_what_the_callers_thread_writes(tmp_path):
     assert is_finished(paths[0]) and is_finished(paths[1])
     assert list(read_messages(paths[0])) == list(read_messages(paths[1]))
     assert read_metadata(paths[0]) == read_metadata(paths[1])
+
+
+def test_the_logs_json_reads_back_as_jsons_does():
+    """tools.logfile.encode (orjson, json where orjson would differ) against json.dumps, over
+    the values a log holds: floats of every size, NaN and infinities, None, numpy scalars."""
+    import math
+
+    import numpy as np
+
+    from tools.logfile import encode
+    rng = np.random.default_rng(3)
+    messages = [{"torque": (rng.normal(size=18) * 10.0 ** rng.uniform(-12, 12, 18)).tolist(),
+                 "status": rng.integers(0, 64, 18).tolist(), "fresh": [True, False] * 9}
+                for _ in range(300)]
+    messages += [{"x": [math.nan, 1.0]}, {"x": math.inf, "y": -math.inf}, {"nodes": None},
+                 {"t": np.float64(0.25), "n": 3}, {"text": "null and void"},
+                 {"x": [5e-324, 1.7976931348623157e308, -0.0, 1e-7, 1e22]}]
+
+    def same(a, b) -> bool:
+        return json.dumps(a) == json.dumps(b)  # NaN == NaN here, and -0.0 is not 0.0
+
+    for m in messages:
+        assert same(json.loads(encode(m)), json.loads(json.dumps(m))), m
+    assert json.loads(encode({"n": np.int64(3)})) == {"n": 3}  # which json refuses
