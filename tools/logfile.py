@@ -44,10 +44,11 @@ def encode(message: dict) -> bytes:
     """The message as JSON, which reads back to the same values as `json.dumps` gives.
 
     orjson does it 20 times as fast (35 us to 1.6 us for a /joints record: the floats' shortest
-    round-trip digits, in Rust), and the writer's JSON was a third of an experiment's CPU. Its
-    text differs only in spelling (1e-7 for 1e-07) except in two cases, which go through `json`
-    as before: NaN and infinities, which orjson writes as null (json writes NaN, which a reader
-    of ours takes back as a float), and a value orjson does not take."""
+    round-trip digits, in Rust); json's encoding was about a tenth of an experiment's CPU, all
+    of it in the writer process. Its text differs only in spelling (1e-7 for 1e-07) except in
+    two cases, which go through `json` as before: NaN and infinities, which orjson writes as
+    null (json writes NaN, which a reader of ours takes back as a float), and a value orjson
+    does not take."""
     try:
         out = orjson.dumps(message, option=orjson.OPT_SERIALIZE_NUMPY)
     except TypeError:
