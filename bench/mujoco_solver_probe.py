@@ -1,0 +1,76 @@
+"""Probe (issue 15): would a coarser MuJoCo solver setting earn its place on the rock pile?
+
+    python bench/mujoco_solver_probe.py [--seconds 10] [--world rocks:1]
+
+The 3-D snake under the same open-loop serpenoid commands, physics only, with MuJoCo's
+default solver settings and with coarser ones. For each setting:
+- the time per control period;
+- the mean absolute difference of the total contact normal force on the robot from the
+  default run's, period by period (`mj_contactForce`, summed over the contacts);
+- how far the centre of mass ends up from the default run's.
+
+A setting worth having would be markedly faster with forces and path close to the default's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+from controller.registry import build
+from sim import worlds
+from sim.robots import SNAKE18
+from sim.signals import POSITION
+
+N, DT = 18, 0.01
+SETTINGS = {"tolerance 1e-6": {"tolerance": 1e-6}, "tolerance 1e-5": {"tolerance": 1e-5},
+            "iterations 20": {"iterations": 20}, "ls_iterations 10": {"ls_iterations": 10}}
+
+
+def run(settings: dict, seconds: float, world: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """(total contact normal force each period, centre of mass each period, us per period)."""
+    be = worlds.build(world, SNAKE18)
+    for name, value in settings.items():
+        setattr(be.model.opt, name, value)
+    ctl = build("serpenoid")
+    theta, ones, contact = ctl.reset(), np.ones(N), np.zeros(6)
+    forces, coms, wall = [], [], 0.0
+    for k in range(int(round(seconds / DT))):
+        be.command(np.full(N, POSITION), min(1.0, k / 200) * theta, 0 * ones, 6 * ones,
+                   7 * ones)
+        t0 = time.perf_counter()
+        be.step(DT)
+        wall += time.perf_counter() - t0
+        theta = ctl.step(np.zeros(N), DT)
+        total = 0.0
+        for i in range(be.data.ncon):
+            mujoco.mj_contactForce(be.model, be.data, i, contact)
+            total += contact[0]
+        forces.append(total)
+        coms.append(be.centre_of_mass())
+    return np.array(forces), np.array(coms), wall / len(forces) * 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--world", default="rocks:1")
+    args = ap.parse_args()
+    base_f, base_c, base_t = run({}, args.seconds, args.world)
+    print(f"{args.world}, {args.seconds:g} s: default settings {base_t:.0f} us per period, mean "
+          f"contact normal force {base_f.mean():.2f} N")
+    for name, settings in SETTINGS.items():
+        f, c, t = run(settings, args.seconds, args.world)
+        rel = np.abs(f - base_f).mean() / base_f.mean()
+        apart = np.linalg.norm(c - base_c, axis=1)
+        print(f"  {name}: {t:.0f} us per period (x{base_t / t:.2f}); contact force off by "
+              f"{100 * rel:.1f} % of its mean; centre of mass up to {1000 * apart.max():.1f} mm "
+              f"away, {1000 * apart[-1]:.1f} mm at the end")
+
+
+if __name__ == "__main__":
+    main()
