@@ -19,8 +19,8 @@ NonSeekingReader sorts, so it reads the whole file before it yields anything).
 
 from __future__ import annotations
 
-import fcntl
 import json
+import os
 import pickle
 import select
 import subprocess
@@ -34,6 +34,11 @@ from mcap.stream_reader import StreamReader
 
 from .logfile import CHUNK, SCHEMAS, LogFile
 from .logwriter import LENGTH
+
+try:
+    import fcntl
+except ImportError:  # Windows: no pipe sizing, the default buffer
+    fcntl = None
 
 __all__ = ["CHUNK", "SCHEMAS", "McapLog", "check_readable", "is_finished", "read_messages",
            "read_metadata", "recover"]
@@ -114,7 +119,8 @@ class McapLog:
 
     def _answer(self) -> dict:
         """The writer's next answer; a writer that died, failed or went silent is an error."""
-        if not select.select([self._proc.stdout], [], [], ANSWER_WITHIN)[0]:
+        # (Windows' select takes sockets only: there the read just blocks)
+        if os.name != "nt" and not select.select([self._proc.stdout], [], [], ANSWER_WITHIN)[0]:
             self._proc.kill()
             self._failed(f"the log writer did not answer within {ANSWER_WITHIN:g} s")
         try:
