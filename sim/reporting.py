@@ -4,18 +4,11 @@ TELEMETRY pages."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from sea_modules.protocol import FEEDBACK, TELEMETRY, State, Status, TelemetryPage
 
-_FB_FIELDS = {f.name: f for f in FEEDBACK.fields}
-_VALUES = [_FB_FIELDS[name] for name in ("position", "deflection", "torque")]
-# the three value fields' encodings as columns, to encode them in one pass (Field.to_raw_array)
-_SCALE = np.array([[f.scale] for f in _VALUES])
-_LO, _HI = np.array([[f.lo] for f in _VALUES]), np.array([[f.hi] for f in _VALUES])
-_KEEP = [f.keep for f in _VALUES]
+_VALUES = ("position", "deflection", "torque")  # consecutive int16 fields, one pass
 # the status bits that follow from the state alone, by state
 _STATE_BITS = np.zeros(max(State) + 1, dtype=np.int64)
 _STATE_BITS[int(State.ENABLED)] = int(Status.ENABLED)
@@ -40,19 +33,8 @@ class Reporting:
     def _send_feedback(self, sensors, heard: np.ndarray) -> None:
         deflection = sensors.motor_angle - sensors.output_angle
         values = np.array([sensors.output_angle, deflection, self.config["spring_k"] * deflection])
-        # Field.to_raw_array, three at once (np.clip's bits without its wrapper's cost)
-        raw = np.minimum(np.maximum(np.rint(values / _SCALE), _LO), _HI)
-        if not math.isfinite(values.sum()):  # a NaN (or an infinity) somewhere: look closer
-            nan = np.isnan(values)
-            for row, keep in enumerate(_KEEP):
-                if nan[row].any():
-                    if keep is None:
-                        raise ValueError(f"field {_VALUES[row].name!r} has no keep value; "
-                                         f"got NaN")
-                    raw[row, nan[row]] = keep
-        raw = raw.astype(np.int64)
         rec = np.empty(self.n, dtype=FEEDBACK.dtype)
-        rec["position"], rec["deflection"], rec["torque"] = raw
+        FEEDBACK.put_physical_batch(rec, _VALUES, values.T)
         rec["status"] = self.status_bits(sensors)
         rec["cycle"] = self.cycle
         payload = rec.tobytes()

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import cantools
+import numpy as np
 import pytest
 from cantools.database.namedsignalvalue import NamedSignalValue
 from hypothesis import given, settings
@@ -221,3 +222,32 @@ def test_head_reads_a_multiplexed_frames_fixed_fields_unchecked():
     unknown = bytes([9]) + (0x7777).to_bytes(2, "little") + bytes(5)  # decode would refuse it
     assert CONFIG_REQ.head(unknown) == {"op": 9, "register": 0x7777}
     assert FEEDBACK.offset("cycle") == 7 and FEEDBACK.offset("position") == 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(*[st.floats(-10.0, 10.0, allow_nan=False)] * 3), min_size=1,
+                max_size=20))
+def test_the_batch_encoder_agrees_with_the_single_frame_one(values):
+    """FEEDBACK's batch encode (the simulated firmware's hot path) writes what `encode` writes
+    frame by frame: the same rounding (half to even) and saturation."""
+    names = ("position", "deflection", "torque")
+    rec = np.zeros(len(values), dtype=FEEDBACK.dtype)
+    FEEDBACK.put_physical_batch(rec, names, np.array(values))
+    for k, row in enumerate(values):
+        one = FEEDBACK.encode(**dict(zip(names, row)))
+        assert rec[k].tobytes() == one, (row, rec[k], one)
+
+
+def test_to_raw_array_keeps_nan_and_saturates_as_clip_does():
+    f = GROUP_POS.fields[0]
+    v = np.array([0.1, -0.3, np.nan, 1e9, -np.inf, np.inf, 3.21445, -0.00005, 0.00015])
+    expected = np.clip(np.rint(v / f.scale), f.lo, f.hi)
+    expected[np.isnan(v)] = f.keep
+    assert np.array_equal(f.to_raw_array(v), expected.astype(np.int64))
+    assert f.to_raw_array(np.array(0.25)).shape == ()
+    with pytest.raises(ValueError, match="no keep value"):
+        FEEDBACK.field("torque").to_raw_array(np.array([1.0, np.nan]))
+    with pytest.raises(ValueError, match="no keep value"):
+        FEEDBACK.put_physical_batch(np.zeros(1, dtype=FEEDBACK.dtype),
+                                    ("position", "deflection", "torque"),
+                                    np.array([[0.0, np.nan, 0.0]]))

@@ -103,13 +103,8 @@ class Field:
     def to_raw_array(self, values: np.ndarray) -> np.ndarray:
         """Vectorised `to_raw` for numeric fields (NaN -> keep where the field has one)."""
         v = np.asarray(values, dtype=float)
-        raw = np.clip(np.rint(v / self.scale), self.lo, self.hi)
-        nan = np.isnan(v)
-        if nan.any():
-            if self.keep is None:
-                raise ValueError(f"field {self.name!r} has no keep value; got NaN")
-            raw[nan] = self.keep
-        return raw.astype(np.int64)
+        raw = _to_raw(v.reshape(-1, 1), (self,), self.scale, self.lo, self.hi)
+        return raw.reshape(v.shape).astype(np.int64)
 
     def valid(self, raw: int) -> bool:
         if self.keep is not None and raw == self.keep:
@@ -117,6 +112,21 @@ class Field:
         if self.choices is not None:
             return raw in self.choices
         return self.lo <= raw <= self.hi
+
+
+def _to_raw(v: np.ndarray, fields, scale, lo, hi) -> np.ndarray:
+    """Raw values (as floats) of v, shape (n, k), column j in `fields[j]`'s encoding: scaled,
+    rounded and saturated as np.clip does, without its wrapper's cost; NaN -> the field's keep
+    value."""
+    raw = np.minimum(np.maximum(np.rint(v / scale), lo), hi)
+    nan = np.isnan(v)
+    if nan.any():
+        for j, f in enumerate(fields):
+            if nan[:, j].any():
+                if f.keep is None:
+                    raise ValueError(f"field {f.name!r} has no keep value; got NaN")
+                raw[nan[:, j], j] = f.keep
+    return raw
 
 
 def pad(nbytes: int) -> Field:
@@ -292,6 +302,13 @@ class FrameSpec:
     def physical_batch(self, records: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
         """(n, len(names)) physical values of fields of one type laid out one after another
         (FEEDBACK's position, deflection, torque), read through one view of the records."""
+        t, start, scale = self._batch_layout(names)
+        view = np.ndarray((len(records), len(names)), dtype=t, buffer=records, offset=start,
+                          strides=(records.itemsize, t.itemsize))
+        return view * scale
+
+    def _batch_layout(self, names: tuple[str, ...]):
+        """(type, first byte, scales) of fields of one type laid out one after another."""
         key = ("physical", names)
         if key not in self._structs:
             t = np.dtype(self.dtype[names[0]])
@@ -300,10 +317,23 @@ class FrameSpec:
                    for k, n in enumerate(names)):
                 raise ValueError(f"{self.name}: {names} are not consecutive fields of one type")
             self._structs[key] = (t, start, np.array([self.field(n).scale for n in names]))
-        t, start, scale = self._structs[key]
+        return self._structs[key]
+
+    def put_physical_batch(self, records: np.ndarray, names: tuple[str, ...],
+                           values: np.ndarray) -> None:
+        """`physical_batch` the other way: write (n, len(names)) physical values into those
+        fields of n records, in one pass (`Field.to_raw_array`'s rounding, saturation and
+        keep)."""
+        t, start, scale = self._batch_layout(names)
+        fields = [self.field(n) for n in names]
+        key = ("bounds", names)
+        if key not in self._structs:
+            self._structs[key] = (np.array([f.lo for f in fields]),
+                                  np.array([f.hi for f in fields]))
+        lo, hi = self._structs[key]
         view = np.ndarray((len(records), len(names)), dtype=t, buffer=records, offset=start,
                           strides=(records.itemsize, t.itemsize))
-        return view * scale
+        view[...] = _to_raw(np.asarray(values, dtype=float), fields, scale, lo, hi)
 
     def valid_batch(self, records: np.ndarray) -> np.ndarray:
         """Which of `unpack_batch`'s records have every field within its range (only the bounds
