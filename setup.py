@@ -17,6 +17,6 @@ FLAGS = ["-O2", "-ffp-contract=off"]
 
 setup(ext_modules=[
     Extension(f"sim.{engine}._substeps", [f"sim/{engine}/_substeps.c"], include_dirs=["sim"],
-              depends=["sim/substeps.h"], extra_compile_args=FLAGS, optional=True)
+              depends=["sim/substeps.h", "sim/worker.h"], extra_compile_args=FLAGS, optional=True)
     for engine in ("planar", "mujoco")
 ])

@@ -6,6 +6,8 @@
    `sea control --sim` uses) to `SimulatedModules` answering from a `MujocoBackend` on the rock
    pile `rocks:SEED` (lockstep, 100 Hz control, 1 kHz physics), the three-window controller
    closing the loop on the reported torques. Real-time factor = simulated time / wall time.
+   Then the same with each SYNC's physics overlapping the host (`sim.overlap`), as
+   `sea control --sim` runs it.
 2. Baseline, same process: the same commands replayed straight into a fresh backend (MuJoCo
    and the module motors, no bus, firmware or driver), with the compiled substep loop
    (sim/mujoco/_substeps.c) and with the numpy one. Bare `mj_step` is timed call by call
@@ -52,11 +54,16 @@ def _backend(world: str, robot: str, ctl, compiled: bool = True):
 
 
 def through_the_bus(seconds: float, world: str, robot: str = "snake18",
-                    controller: str = "three-windows") -> tuple[dict, list]:
+                    controller: str = "three-windows", overlap: bool = False
+                    ) -> tuple[dict, list]:
+    """With `overlap`, each SYNC's physics runs while the host goes on (sim.overlap), as the
+    daemon's embedded simulator does."""
     ctl = build(controller)
     be, n = _backend(world, robot, ctl)
     commands = []
-    host, sim = pair(lambda end: SimulatedModules(end, robot, backend=be, mode="lockstep"))
+    host, sim = pair(lambda end: SimulatedModules(end, robot, backend=be, mode="lockstep",
+                                                  overlap=overlap))
+    be = sim.backend  # read through the overlap's guard
     with ModuleGroup(host, range(1, n + 1), feedback_timeout=1.0) as group:
         group.discover(strict=True)
         group.enable()
@@ -104,10 +111,11 @@ def physics_only(commands: list, world: str, robot: str = "snake18",
     return out
 
 
-def over_bare(bus: dict, physics: dict, numpy_physics: dict) -> dict:
+def over_bare(bus: dict, overlapped: dict, physics: dict, numpy_physics: dict) -> dict:
     """Each path's time per 10 ms period over ten bare mj_steps'."""
     floor = 10 * numpy_physics["mj_step_us"]
     return {"through_the_bus": bus["cycle_us_mean"] / floor,
+            "through_the_bus_overlapped": overlapped["cycle_us_mean"] / floor,
             "physics_only": physics["step_us_mean"] / floor,
             "physics_only_numpy_substeps": numpy_physics["step_us_mean"] / floor}
 
@@ -128,6 +136,10 @@ def main() -> None:
         hbus, hcommands = through_the_bus(args.seconds, *hexa)
         for name, run in {
                 "through_the_bus": lambda: bus,
+                "through_the_bus_overlapped":
+                    lambda: through_the_bus(args.seconds, world, overlap=True)[0],
+                "hexapod_through_the_bus_overlapped":
+                    lambda: through_the_bus(args.seconds, *hexa, overlap=True)[0],
                 "physics_only": lambda: physics_only(commands, world),
                 "physics_only_numpy_substeps":
                     lambda: physics_only(commands, world, compiled=False),
@@ -140,15 +152,17 @@ def main() -> None:
     result = {"machine": f"{platform.python_implementation()} {platform.python_version()}, "
                          f"{platform.machine()}, mujoco {mujoco.__version__}",
               "repeats": args.repeats, "target_rtf": 15.0, "through_the_bus": m["through_the_bus"],
+              "through_the_bus_overlapped": m["through_the_bus_overlapped"],
               "physics_only": m["physics_only"],
               "physics_only_numpy_substeps": m["physics_only_numpy_substeps"],
               "hexapod": {"target_rtf": 30.0, "through_the_bus": m["hexapod_through_the_bus"],
+                          "through_the_bus_overlapped": m["hexapod_through_the_bus_overlapped"],
                           "physics_only": m["hexapod_physics_only"],
                           "physics_only_numpy_substeps":
                               m["hexapod_physics_only_numpy_substeps"]}}
     for r in (result, result["hexapod"]):
-        r["over_bare_mj_step"] = over_bare(r["through_the_bus"], r["physics_only"],
-                                           r["physics_only_numpy_substeps"])
+        r["over_bare_mj_step"] = over_bare(r["through_the_bus"], r["through_the_bus_overlapped"],
+                                           r["physics_only"], r["physics_only_numpy_substeps"])
     bus = result["through_the_bus"]
     if args.json:
         print(json.dumps(result, indent=2))
@@ -156,15 +170,18 @@ def main() -> None:
     p, pn = result["physics_only"], result["physics_only_numpy_substeps"]
     print(f"3-D snake18 on rocks:{args.seed}, {args.seconds:g} s simulated, 100 Hz control, "
           f"1 kHz physics ({result['machine']})")
+    o = result["through_the_bus_overlapped"]
     print(f"  through the in-process bus: x{bus['rtf']:.1f} real time ({bus['cycle_us_mean']:.0f} "
-          f"us per cycle)")
+          f"us per cycle); overlapped (sim.overlap, the daemon's) x{o['rtf']:.1f} "
+          f"({o['cycle_us_mean']:.0f} us)")
     print(f"  physics only, same commands: x{p['rtf']:.1f} ({p['step_us_mean']:.0f} us per 10 ms "
           f"step; numpy substeps x{pn['rtf']:.1f}); bare mj_step {pn['mj_step_us']:.1f} us "
           f"(x{pn['rtf_mj_step_alone']:.1f})")
     hx = result["hexapod"]
     h, hp, hn = hx["through_the_bus"], hx["physics_only"], hx["physics_only_numpy_substeps"]
     print(f"  hexapod12 on platform (hexapod-level): x{h['rtf']:.1f} through the bus "
-          f"({h['cycle_us_mean']:.0f} us per cycle); physics only x{hp['rtf']:.1f} (numpy "
+          f"({h['cycle_us_mean']:.0f} us per cycle), overlapped "
+          f"x{hx['through_the_bus_overlapped']['rtf']:.1f}; physics only x{hp['rtf']:.1f} (numpy "
           f"substeps x{hn['rtf']:.1f}); bare mj_step {hn['mj_step_us']:.1f} us")
     for name, r in (("snake", result), ("hexapod", hx)):
         print(f"  {name} over bare mj_step: " + ", ".join(

@@ -8,12 +8,13 @@
    torques. Real-time factor = simulated time / wall time. The same run also times the
    backend's `step()` calls, so the share of the physics in it is visible.
    Then the same through `sim.inprocess`, the bus the embedded simulator uses: the modules
-   answer in the sender's thread, with no simulator thread.
+   answer in the sender's thread, with no simulator thread; and again with each SYNC's
+   physics overlapping the host (`sim.overlap`), as the embedded simulator runs it.
 2. Physics only, same process, same commands replayed straight into a fresh backend: the
    real-time factor of the pymunk world and the module motors with no bus, firmware or driver,
    with the compiled substep loop (sim/planar/_substeps.c) and with the numpy one.
 3. The daemon's own run, as `sea control --sim pegs:SEED` makes it (lockstep), with the MCAP
-   log and its raw frames and without a log.
+   log and its raw frames, without a log, and with the log but not overlapped.
 4. The bare engine: Chipmunk's own steps, timed one by one inside the numpy physics-only run,
    so on exactly the states every path goes through (the compiled and numpy loops give the same
    trajectory bit for bit). Every figure is also given as its time per period over the bare
@@ -48,7 +49,10 @@ from sim.server import SimulatedModules
 N, DT = 18, 0.01
 
 
-def through_the_bus(seconds: float, seed: int, in_process: bool = False) -> tuple[dict, list]:
+def through_the_bus(seconds: float, seed: int, in_process: bool = False, overlap: bool = False
+                    ) -> tuple[dict, list]:
+    """`overlap` (in process only): each SYNC's physics runs while the host goes on
+    (sim.overlap); the physics is then not timed apart."""
     be = PlanarBackend(random_board(seed))
     physics = [0.0]
     real_step = be.step
@@ -58,12 +62,15 @@ def through_the_bus(seconds: float, seed: int, in_process: bool = False) -> tupl
         real_step(dt)
         physics[0] += time.perf_counter() - t0
 
-    be.step = timed_step
+    if not overlap:
+        be.step = timed_step
     ctl = build("three-windows")
     commands = []
     if in_process:  # the simulated modules answer in the sender's thread (sim.inprocess)
-        host, sim = pair(lambda end: SimulatedModules(end, "snake18", backend=be))
+        host, sim = pair(lambda end: SimulatedModules(end, "snake18", backend=be,
+                                                      overlap=overlap))
         modules, bus = contextlib.nullcontext(), host
+        be = sim.backend  # read through the overlap's guard
     else:  # a simulator thread on python-can's virtual bus
         bus = f"virtual:bench-{uuid.uuid4().hex[:8]}"
         modules = contextlib.ExitStack()
@@ -84,9 +91,9 @@ def through_the_bus(seconds: float, seed: int, in_process: bool = False) -> tupl
     if in_process:
         host.shutdown()
     simulated = cycles * DT
-    return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall,
-            "physics_wall_s": physics[0], "physics_share": physics[0] / wall,
-            "rtf_of_physics_in_this_run": simulated / physics[0],
+    timed = {} if overlap else {"physics_wall_s": physics[0], "physics_share": physics[0] / wall,
+                                "rtf_of_physics_in_this_run": simulated / physics[0]}
+    return {"simulated_s": simulated, "wall_s": wall, "rtf": simulated / wall, **timed,
             "cycle_us_mean": wall / cycles * 1e6, "peg_count": len(be.world.pegs),
             "progress_m": be.progress(2 * math.pi, 3.0).progress_m}, commands
 
@@ -121,13 +128,16 @@ def physics_only(commands: list, seed: int, compiled: bool = True) -> dict:
     return out
 
 
-def daemon_run(seconds: float, seed: int, log: bool = True) -> dict:
-    """`sea control --sim pegs:SEED --duration SECONDS [--log ...]` (the ramps included)."""
+def daemon_run(seconds: float, seed: int, log: bool = True, overlap: bool = True) -> dict:
+    """`sea control --sim pegs:SEED --duration SECONDS [--log ...]` (the ramps included);
+    without `overlap`, each SYNC's physics steps in one piece before the host goes on."""
     import tempfile
 
+    from tools.daemon.embedded import Embedded
     from tools.daemon.session import Session, run_session
     with tempfile.TemporaryDirectory() as folder:
-        s = run_session(Session(build("three-windows"), sim=f"pegs:{seed}", duration=seconds,
+        s = run_session(Session(build("three-windows"), duration=seconds,
+                                sim=Embedded(f"pegs:{seed}", overlap=overlap),
                                 ramp=2.0, log=f"{folder}/run.mcap" if log else None))
     simulated = s["simulated_or_run_time_s"]
     return {"simulated_s": simulated, "wall_s": s["wall_s"], "rtf": simulated / s["wall_s"],
@@ -153,10 +163,14 @@ def main() -> None:
         paths = {"through_the_bus": lambda: bus,
                  "through_the_in_process_bus":
                      lambda: through_the_bus(args.seconds, args.seed, in_process=True)[0],
+                 "through_the_in_process_bus_overlapped":
+                     lambda: through_the_bus(args.seconds, args.seed, True, True)[0],
                  "physics_only": lambda: physics_only(commands, args.seed),
                  "physics_only_numpy_substeps":
                      lambda: physics_only(commands, args.seed, compiled=False),
                  "daemon_run": lambda: daemon_run(args.seconds, args.seed),
+                 "daemon_run_not_overlapped":
+                     lambda: daemon_run(args.seconds, args.seed, overlap=False),
                  "daemon_run_without_log": lambda: daemon_run(args.seconds, args.seed, log=False)}
         for name, run in paths.items():
             runs.setdefault(name, []).append(run())
@@ -168,7 +182,8 @@ def main() -> None:
     result["bare_engine"] = {"period_us": bare, "timed": "inside the numpy physics-only runs"}
     floor = bare
     per_period = {"through_the_bus": "cycle_us_mean", "through_the_in_process_bus":
-                  "cycle_us_mean", "physics_only": "step_us_mean",
+                  "cycle_us_mean", "through_the_in_process_bus_overlapped": "cycle_us_mean",
+                  "physics_only": "step_us_mean", "daemon_run_not_overlapped": "period_us",
                   "physics_only_numpy_substeps": "step_us_mean", "daemon_run": "period_us",
                   "daemon_run_without_log": "period_us"}
     result["over_bare_engine"] = {name: result[name][key] / floor
@@ -186,7 +201,8 @@ def main() -> None:
     i = result["through_the_in_process_bus"]
     print(f"  through the in-process bus (sim.inprocess, the embedded simulator's): "
           f"x{i['rtf']:.1f} real time ({i['cycle_us_mean']:.0f} us per cycle); physics "
-          f"{100 * i['physics_share']:.0f} % of it")
+          f"{100 * i['physics_share']:.0f} % of it; overlapped (sim.overlap, the daemon's) "
+          f"x{result['through_the_in_process_bus_overlapped']['rtf']:.1f}")
     pn = result["physics_only_numpy_substeps"]
     print(f"  physics only, same commands: x{p['rtf']:.1f} real time ({p['step_us_mean']:.0f} us "
           f"per 10 ms step); with the numpy substeps x{pn['rtf']:.1f} ({pn['step_us_mean']:.0f} "
@@ -194,7 +210,8 @@ def main() -> None:
     d, dn, r = result["daemon_run"], result["daemon_run_without_log"], result["over_bare_engine"]
     print(f"  the daemon's run (sea control --sim, log with raw frames): x{d['rtf']:.1f} real "
           f"time ({d['period_us']:.0f} us per period); without a log x{dn['rtf']:.1f} "
-          f"({dn['period_us']:.0f} us)")
+          f"({dn['period_us']:.0f} us); log, not overlapped "
+          f"x{result['daemon_run_not_overlapped']['rtf']:.1f}")
     print(f"  bare engine (Chipmunk's steps alone, on the same trajectory): {floor:.0f} us per "
           f"period, x{DT * 1e6 / floor:.0f} real time")
     print("  over the bare engine: " + ", ".join(f"{k.replace('_', ' ')} x{v:.1f}"

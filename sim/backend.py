@@ -37,6 +37,29 @@ class PhysicsBackend(ABC):
     def sense(self) -> Sensors:
         """Sample the sensors now."""
 
+    def begin_step(self, dt: float) -> None:
+        """`step(dt)`, which may still be running in a thread of its own when this returns:
+        `time` is already the period's end, but nothing else of the backend may be touched
+        before `finish_step()` (sim/overlap.py wraps a backend so that nothing is). By default
+        the whole step, at once."""
+        self.step(dt)
+
+    def finish_step(self) -> None:
+        """Wait for the step that `begin_step` began, and finish it (nothing by default)."""
+
+
+class SplitStep:
+    """Mixed into a backend (before PhysicsBackend) whose step comes in two halves:
+    `_begin(dt, wait)` starts the period's substeps, in a thread of their own unless `wait`,
+    and advances `time`; `finish_step()` waits for them and takes their results in."""
+
+    def step(self, dt: float) -> None:
+        self._begin(dt, wait=True)
+        self.finish_step()
+
+    def begin_step(self, dt: float) -> None:
+        self._begin(dt, wait=False)
+
 
 class IdealBackend(PhysicsBackend):
     """Independent joints: motor -> spring k -> output link of inertia I with viscous damping b.

@@ -16,6 +16,7 @@ import time
 import can
 
 from .backend import PhysicsBackend
+from .overlap import Overlapped
 from .firmware import ModuleFirmware
 from .faults import Fault, FaultInjector
 from .robots import RobotSpec, ideal_backend, robot
@@ -27,7 +28,7 @@ class SimulatedModules:
     def __init__(self, bus: can.BusABC, robot_spec: RobotSpec | str = "snake18", *,
                  backend: PhysicsBackend | None = None, mode: str = "lockstep",
                  rate: float = 100.0, physics_dt: float = 0.001, first_node: int = 1,
-                 faults: Sequence[Fault] = (), fault_seed: int = 0) -> None:
+                 faults: Sequence[Fault] = (), fault_seed: int = 0, overlap: bool = False) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if not rate > 0:
@@ -38,6 +39,9 @@ class SimulatedModules:
                             f"spec: {bus!r}")
         self.bus = bus  # the caller's: it opens and shuts it
         self.backend = backend if backend is not None else ideal_backend(self.spec, physics_dt)
+        self.overlap = overlap
+        if overlap:  # a SYNC's period steps while the sender goes on (deliver, sim.overlap)
+            self.backend = Overlapped(self.backend)
         self.mode, self.rate, self.period = mode, rate, 1.0 / rate
         self.physics_dt = physics_dt
         nodes = range(first_node, first_node + self.spec.n_modules)
@@ -125,12 +129,16 @@ class SimulatedModules:
 
     def deliver(self, msg: can.Message) -> None:
         """Act on one frame now, in the caller's thread (an in-process bus): a SYNC steps the
-        physics by one control period, whatever the mode, since the sender paces the run."""
+        physics by one control period, whatever the mode, since the sender paces the run. With
+        `overlap`, that period runs on while the sender goes on (sim.overlap)."""
         if msg.is_error_frame or msg.is_remote_frame:
             return
         wall = time.perf_counter()
         if self._handle(msg, self.backend.time, wall):
-            self.backend.step(self.period)
+            if self.overlap:
+                self.backend.begin_step(self.period)
+            else:
+                self.backend.step(self.period)
         self.firmware.tick(self.backend.time, wall)
         self._fault_tick(wall)
 

@@ -68,10 +68,4 @@ static int sea_motors_on(sea_motors *m, Py_ssize_t n, Py_buffer *theta_m, Py_buf
     return 1;
 }
 
-/* The extension module `_substeps` with these methods. */
-#define SEA_SUBSTEPS_MODULE(doc, methods)                                                     \
-    static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_substeps", doc, -1, methods,  \
-                                        NULL, NULL, NULL, NULL};                              \
-    PyMODINIT_FUNC PyInit__substeps(void) { return PyModule_Create(&module); }
-
 #endif

@@ -92,8 +92,16 @@ def test_bad_buffers_are_refused_not_read_past():
     be.step(0.01)  # the first, checked step
     run = be._compiled
     m = be.motors
-    with pytest.raises(ValueError, match="theta_m"):
-        substeps._substeps.period(run._space, run._springs, run._links, 10, 0.001, 200.0,
-                                  False, True, np.zeros(N), np.zeros(N - 1), m._sat,
-                                  np.zeros((10, 3)), np.zeros(9), m.target, m.velocity_ff,
-                                  m.speed_limit, m._reach, m._limp)
+    def period(theta_m, state):
+        return (run._space, run._springs, run._links, 10, 0.001, 200.0, False, True,
+                np.zeros(N), theta_m, m._sat, np.zeros((10, 3)), np.zeros(9), state, m.target,
+                m.velocity_ff, m.speed_limit, m._reach, m._limp)
+
+    for args, what in ((period(np.zeros(N - 1), np.zeros(20)), "theta_m"),
+                       (period(np.zeros(N), np.zeros(19)), "state")):
+        with pytest.raises(ValueError, match=what):
+            substeps._substeps.period(*args)
+        worker = substeps._substeps.Worker()
+        with pytest.raises(ValueError, match=what):
+            worker.start(*args)
+        assert not worker.busy

@@ -25,80 +25,101 @@ static PyObject *bind(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* A period's arguments (see job_parse's comment), with the buffers it holds. */
+typedef struct {
+    Py_buffer qpos, qadr, ctrl, k, mocap, slab_z, theta, theta_m, sat, target, vff, vmax, reach,
+        limp;
+    const void *model;
+    void *data;
+    int steps;
+    double h;
+    Py_ssize_t n;
+    sea_motors motors;
+} job_t;
+
+static void job_release(job_t *j)
+{
+    Py_buffer *all[] = {&j->qpos, &j->qadr, &j->ctrl, &j->k, &j->mocap, &j->slab_z, &j->theta,
+                        &j->theta_m, &j->sat, &j->target, &j->vff, &j->vmax, &j->reach, &j->limp};
+    for (size_t i = 0; i < sizeof(all) / sizeof(all[0]); i++)
+        PyBuffer_Release(all[i]);
+}
+
 /* period(model, data, steps, h, servo_rate, any_limp, qpos, qadr, ctrl, k, mocap, slab_z,
  *        theta, theta_m, sat, target, velocity_ff, speed_limit, reach, limp)
  * qpos, ctrl and mocap are the MjData's own arrays (mocap and slab_z may be empty: no
  * platform; else mocap_pos[0, 2] = slab_z[s] before substep s). theta (n, the joint angles
  * qpos[qadr] on entry and at the end), theta_m and sat are updated in place. */
-static PyObject *period(PyObject *self, PyObject *args)
+static int job_parse(job_t *j, PyObject *args)
 {
     unsigned long long model, data;
-    int steps, any_limp;
-    double h, servo_rate;
-    Py_buffer qpos, qadr, ctrl, k, mocap, slab_z, theta, theta_m, sat, target, vff, vmax, reach,
-        limp;
+    int any_limp;
+    double servo_rate;
     if (mj_step == NULL) {
         PyErr_SetString(PyExc_RuntimeError, "bind() mj_step first");
-        return NULL;
+        return 0;
     }
-    if (!PyArg_ParseTuple(args, "KKiddpw*y*w*y*w*y*w*w*w*y*y*y*y*y*", &model, &data, &steps, &h,
-                          &servo_rate, &any_limp, &qpos, &qadr, &ctrl, &k, &mocap, &slab_z,
-                          &theta, &theta_m, &sat, &target, &vff, &vmax, &reach, &limp))
-        return NULL;
-    Py_buffer *all[] = {&qpos, &qadr, &ctrl, &k, &mocap, &slab_z, &theta, &theta_m, &sat, &target,
-                        &vff, &vmax, &reach, &limp};
-    PyObject *result = NULL;
-    Py_ssize_t n = theta.len / (Py_ssize_t)sizeof(double), nb = n * (Py_ssize_t)sizeof(double);
-    Py_ssize_t nq = qpos.len / (Py_ssize_t)sizeof(double);
-    sea_motors motors;
-    if (!(sea_motors_on(&motors, n, &theta_m, &sat, &target, &vff, &vmax, &reach, &limp,
-                        any_limp, servo_rate)
-          && need(&qadr, n * (Py_ssize_t)sizeof(int64_t), "qadr") && need(&ctrl, nb, "ctrl")
-          && need(&k, nb, "k")))
-        goto done;
-    if (slab_z.len && (slab_z.len != steps * (Py_ssize_t)sizeof(double)
-                       || mocap.len < 3 * (Py_ssize_t)sizeof(double))) {
+    if (!PyArg_ParseTuple(args, "KKiddpw*y*w*y*w*y*w*w*w*y*y*y*y*y*", &model, &data, &j->steps,
+                          &j->h, &servo_rate, &any_limp, &j->qpos, &j->qadr, &j->ctrl, &j->k,
+                          &j->mocap, &j->slab_z, &j->theta, &j->theta_m, &j->sat, &j->target,
+                          &j->vff, &j->vmax, &j->reach, &j->limp))
+        return 0;
+    j->model = (const void *)(uintptr_t)model;
+    j->data = (void *)(uintptr_t)data;
+    Py_ssize_t n = j->n = j->theta.len / (Py_ssize_t)sizeof(double);
+    Py_ssize_t nb = n * (Py_ssize_t)sizeof(double), nq = j->qpos.len / (Py_ssize_t)sizeof(double);
+    if (!(sea_motors_on(&j->motors, n, &j->theta_m, &j->sat, &j->target, &j->vff, &j->vmax,
+                        &j->reach, &j->limp, any_limp, servo_rate)
+          && need(&j->qadr, n * (Py_ssize_t)sizeof(int64_t), "qadr") && need(&j->ctrl, nb, "ctrl")
+          && need(&j->k, nb, "k")))
+        goto fail;
+    if (j->slab_z.len && (j->slab_z.len != j->steps * (Py_ssize_t)sizeof(double)
+                          || j->mocap.len < 3 * (Py_ssize_t)sizeof(double))) {
         PyErr_SetString(PyExc_ValueError, "slab_z: one height a substep, and a mocap body");
-        goto done;
+        goto fail;
     }
-    {
-        const int64_t *adr = (const int64_t *)qadr.buf;
-        for (Py_ssize_t i = 0; i < n; i++)
-            if (adr[i] < 0 || adr[i] >= nq) {
-                PyErr_SetString(PyExc_ValueError, "qadr outside qpos");
-                goto done;
-            }
-        double *q = (double *)qpos.buf, *u = (double *)ctrl.buf, *th = (double *)theta.buf;
-        const double *kk = (const double *)k.buf, *z = (const double *)slab_z.buf;
-        double *mp = (double *)mocap.buf;
-        const void *m = (const void *)(uintptr_t)model;
-        void *d = (void *)(uintptr_t)data;
-        Py_BEGIN_ALLOW_THREADS
-        for (int s = 0; s < steps; s++) {
-            if (slab_z.len)
-                mp[2] = z[s];
-            for (Py_ssize_t i = 0; i < n; i++) {
-                sea_drive(&motors, i, th[i], h);
-                u[i] = kk[i] * (motors.theta_m[i] - th[i]);
-            }
-            mj_step(m, d);
-            for (Py_ssize_t i = 0; i < n; i++) {
-                th[i] = q[adr[i]];
-                sea_backdrive(&motors, i, th[i]);
-            }
+    const int64_t *adr = (const int64_t *)j->qadr.buf;
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (adr[i] < 0 || adr[i] >= nq) {
+            PyErr_SetString(PyExc_ValueError, "qadr outside qpos");
+            goto fail;
         }
-        Py_END_ALLOW_THREADS
-        result = Py_NewRef(Py_None);
-    }
-done:
-    for (size_t j = 0; j < sizeof(all) / sizeof(all[0]); j++)
-        PyBuffer_Release(all[j]);
-    return result;
+    return 1;
+fail:
+    job_release(j);
+    return 0;
 }
+
+static void job_run(job_t *j)
+{
+    const int64_t *adr = (const int64_t *)j->qadr.buf;
+    double *q = (double *)j->qpos.buf, *u = (double *)j->ctrl.buf, *th = (double *)j->theta.buf;
+    const double *kk = (const double *)j->k.buf, *z = (const double *)j->slab_z.buf;
+    double *mp = (double *)j->mocap.buf;
+    sea_motors *motors = &j->motors;
+    Py_ssize_t n = j->n;
+    for (int s = 0; s < j->steps; s++) {
+        if (j->slab_z.len)
+            mp[2] = z[s];
+        for (Py_ssize_t i = 0; i < n; i++) {
+            sea_drive(motors, i, th[i], j->h);
+            u[i] = kk[i] * (motors->theta_m[i] - th[i]);
+        }
+        mj_step(j->model, j->data);
+        for (Py_ssize_t i = 0; i < n; i++) {
+            th[i] = q[adr[i]];
+            sea_backdrive(motors, i, th[i]);
+        }
+    }
+}
+
+static PyObject *job_result(job_t *j) { return Py_NewRef(Py_None); }
+
+#include "worker.h"
 
 static PyMethodDef methods[] = {
     {"bind", bind, METH_VARARGS, "bind(mj_step's address)"},
-    {"period", period, METH_VARARGS, "one control period of substeps (see the file's comment)"},
+    {"period", period, METH_VARARGS, "one control period of substeps (see job_parse's comment)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..backend import PhysicsBackend
+from ..backend import PhysicsBackend, SplitStep
 from ..ground_truth import GroundTruth
 from ..signals import Sensors
 from ..motor import SeaMotors
@@ -22,7 +22,7 @@ from .scene import SLAB_Z0, World3D
 from .substeps import CompiledPeriod, compiled_available, numpy_period
 
 
-class MujocoBackend(PhysicsBackend, GroundTruth):
+class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
     def __init__(self, world: World3D | None = None, spec: RobotSpec = SNAKE18, *,
                  servo_rate: float = 200.0, initial_joints=None, compiled: bool = True):
         self.spec = spec
@@ -55,6 +55,7 @@ class MujocoBackend(PhysicsBackend, GroundTruth):
             self.motors.target = q.copy()
         mujoco.mj_forward(self.model, self.data)
         self._compiled = CompiledPeriod(self) if compiled and compiled_available() else None
+        self._pending = None  # (theta, dt) of a step begun and not finished
         self.time = 0.0
         self.path = [self.centre_of_mass()]
         self.times = [0.0]
@@ -68,16 +69,28 @@ class MujocoBackend(PhysicsBackend, GroundTruth):
     def joint_rates(self) -> np.ndarray:
         return self.data.qvel[self._vadr].copy()
 
-    def step(self, dt: float) -> None:
+    def _begin(self, dt: float, wait: bool) -> None:
+        """The period's substeps (SplitStep), compiled ones in the worker's thread unless
+        `wait`."""
+        self.finish_step()
         steps = max(1, int(round(dt / self.physics_dt)))
         theta = self.data.qpos[self._qadr]
         self.motors.begin()
         if self._compiled is not None:
-            theta = self._compiled.run(theta, steps, self.physics_dt)
+            theta = self._compiled.start(theta, steps, self.physics_dt, wait)
         else:
             theta = numpy_period(self, theta, steps, self.physics_dt)
-        self.motors.end(theta, dt)
+        self._pending = (theta, dt)
         self.time += steps * self.physics_dt
+
+    def finish_step(self) -> None:
+        if self._pending is None:
+            return
+        theta, dt = self._pending
+        self._pending = None
+        if self._compiled is not None:
+            self._compiled.finish()
+        self.motors.end(theta, dt)
         self.path.append(self.centre_of_mass())
         self.times.append(self.time)
 

@@ -67,8 +67,19 @@ class CompiledPeriod:
         self._qadr = np.ascontiguousarray(backend._qadr, dtype=np.int64)
         self._k = np.ascontiguousarray(backend.k, dtype=float)
         self._none = np.zeros(0)
+        self._worker = None  # _substeps.Worker, made at the first period started in it
+        self._m = None  # the motor angles of the period started
 
     def run(self, theta: np.ndarray, steps: int, h: float) -> np.ndarray:
+        """The period in the caller's thread: the last joint angles."""
+        theta = self.start(theta, steps, h, wait=True)
+        self.finish()
+        return theta
+
+    def start(self, theta: np.ndarray, steps: int, h: float, wait: bool = False) -> np.ndarray:
+        """The period, in the worker's thread (in the caller's with `wait`). Returns the array
+        that holds the last joint angles once `finish` has returned; till then nothing may
+        touch the model's data, that array or the motors' arrays."""
         be, motors = self.backend, self.backend.motors
         data = be.data
         theta = np.array(theta, dtype=float)
@@ -76,9 +87,21 @@ class CompiledPeriod:
         z = be.slab_heights(steps, h)
         slab = self._none if z[0] is None else np.array(z, dtype=float)
         mocap = data.mocap_pos if len(slab) else self._none
-        _substeps.period(self._model, self._data, steps, h, motors.servo_rate,
-                         motors._any_limp, data.qpos, self._qadr, data.ctrl, self._k, mocap,
-                         slab, theta, m, motors._sat, motors.target, motors.velocity_ff,
-                         motors.speed_limit, motors._reach, motors._limp)
-        motors.theta_m = m
+        args = (self._model, self._data, steps, h, motors.servo_rate, motors._any_limp, data.qpos,
+                self._qadr, data.ctrl, self._k, mocap, slab, theta, m, motors._sat,
+                motors.target, motors.velocity_ff, motors.speed_limit, motors._reach,
+                motors._limp)
+        if wait:
+            _substeps.period(*args)
+        else:
+            if self._worker is None:
+                self._worker = _substeps.Worker()
+            self._worker.start(*args)
+        self._m = m
         return theta
+
+    def finish(self) -> None:
+        """Wait for the started period, then give the motors their angles."""
+        if self._worker is not None and self._worker.busy:
+            self._worker.wait()
+        self.backend.motors.theta_m = self._m

@@ -18,6 +18,8 @@
 
 #include "substeps.h"
 
+#define MAX_LINKS 64
+
 typedef struct { double x, y; } cpVect;
 typedef void cpSpace, cpBody, cpConstraint, cpArbiter;
 typedef void (*arbiter_fn)(cpArbiter *, void *);
@@ -34,6 +36,7 @@ static struct {
     cpVect (*point_b)(cpArbiter *, int);
     cpVect (*body_position)(cpBody *);
     cpVect (*local_to_world)(cpBody *, cpVect);
+    double (*body_angular_velocity)(cpBody *);
     int bound;
 } cp;
 
@@ -79,9 +82,9 @@ static void on_arbiter(cpArbiter *arb, void *data)
 
 static PyObject *bind(PyObject *self, PyObject *args)
 {
-    unsigned long long f[11];
-    if (!PyArg_ParseTuple(args, "KKKKKKKKKKK", &f[0], &f[1], &f[2], &f[3], &f[4], &f[5], &f[6],
-                          &f[7], &f[8], &f[9], &f[10]))
+    unsigned long long f[12];
+    if (!PyArg_ParseTuple(args, "KKKKKKKKKKKK", &f[0], &f[1], &f[2], &f[3], &f[4], &f[5], &f[6],
+                          &f[7], &f[8], &f[9], &f[10], &f[11]))
         return NULL;
     cp.space_step = (void (*)(cpSpace *, double))(uintptr_t)f[0];
     cp.set_rest = (void (*)(cpConstraint *, double))(uintptr_t)f[1];
@@ -94,83 +97,110 @@ static PyObject *bind(PyObject *self, PyObject *args)
     cp.point_b = (cpVect (*)(cpArbiter *, int))(uintptr_t)f[8];
     cp.body_position = (cpVect (*)(cpBody *))(uintptr_t)f[9];
     cp.local_to_world = (cpVect (*)(cpBody *, cpVect))(uintptr_t)f[10];
+    cp.body_angular_velocity = (double (*)(cpBody *))(uintptr_t)f[11];
     cp.bound = 1;
     Py_RETURN_NONE;
 }
 
-/* period(space, springs, links, steps, h, servo_rate, any_limp, collect,
- *        theta, theta_m, sat, acc, rest, target, velocity_ff, speed_limit, reach, limp)
- * -> contacts counted.  theta (n), theta_m (n), sat (n bools) and acc (n_links x 3) are
- * updated in place, rest (n_joints) is given the springs' last rest angles; springs and
- * links are uintptr arrays of Chipmunk pointers. Module 2 j is in-plane joint j: its output
- * is links[j + 1] less links[j], its motor is spring j's rest. */
-static PyObject *period(PyObject *self, PyObject *args)
-{
-    unsigned long long space_ptr;
-    int steps, any_limp, collect;
-    double h, servo_rate;
-    Py_buffer springs, links, theta, theta_m, sat, acc, rest, target, vff, vmax, reach, limp;
-    if (!cp.bound) {
-        PyErr_SetString(PyExc_RuntimeError, "bind() the Chipmunk functions first");
-        return NULL;
-    }
-    if (!PyArg_ParseTuple(args, "Ky*y*iddppw*w*w*w*w*y*y*y*y*y*", &space_ptr, &springs, &links,
-                          &steps, &h, &servo_rate, &any_limp, &collect, &theta, &theta_m, &sat,
-                          &acc, &rest, &target, &vff, &vmax, &reach, &limp))
-        return NULL;
-    Py_buffer *all[] = {&springs, &links, &theta, &theta_m, &sat, &acc, &rest, &target, &vff, &vmax,
-                        &reach, &limp};
-    PyObject *result = NULL;
-    Py_ssize_t n_joints = springs.len / (Py_ssize_t)sizeof(uintptr_t);
-    Py_ssize_t n_links = links.len / (Py_ssize_t)sizeof(uintptr_t);
-    Py_ssize_t n = theta.len / (Py_ssize_t)sizeof(double);
+/* A period's arguments (see period() below), as job_parse() takes them. */
+typedef struct {
+    Py_buffer springs, links, theta, theta_m, sat, acc, rest, state, target, vff, vmax, reach, limp;
+    cpSpace *space;
+    int steps, collect;
+    double h;
+    Py_ssize_t n, n_joints, n_links;
     sea_motors motors;
-    if (n_links != n_joints + 1 || n != 2 * n_joints) {
-        PyErr_SetString(PyExc_ValueError, "need n_links = n_joints + 1 and 2 n_joints modules");
-        goto done;
-    }
-    if (!(sea_motors_on(&motors, n, &theta_m, &sat, &target, &vff, &vmax, &reach, &limp,
-                        any_limp, servo_rate)
-          && need(&acc, 3 * n_links * (Py_ssize_t)sizeof(double), "acc")
-          && need(&rest, n_joints * (Py_ssize_t)sizeof(double), "rest")))
-        goto done;
-    {
-        cpSpace *space = (cpSpace *)(uintptr_t)space_ptr;
-        cpConstraint **spring = (cpConstraint **)springs.buf;
-        cpBody **link = (cpBody **)links.buf;
-        double *th = (double *)theta.buf, *rs = (double *)rest.buf, *m = motors.theta_m;
-        double angle[64];
-        contacts_t contacts = {link, n_links, (double *)acc.buf, 0};
-        if (n_links > 64) {
-            PyErr_SetString(PyExc_ValueError, "at most 64 links");
-            goto done;
-        }
-        Py_BEGIN_ALLOW_THREADS
-        for (int s = 0; s < steps; s++) {
-            for (Py_ssize_t i = 0; i < n; i++)
-                sea_drive(&motors, i, th[i], h);
-            for (Py_ssize_t j = 0; j < n_joints; j++) {
-                rs[j] = m[2 * j];
-                cp.set_rest(spring[j], rs[j]);
-            }
-            cp.space_step(space, h);
-            if (collect)
-                cp.each_arbiter(space, on_arbiter, &contacts);
-            for (Py_ssize_t l = 0; l < n_links; l++)
-                angle[l] = cp.body_angle(link[l]);
-            for (Py_ssize_t j = 0; j < n_joints; j++)
-                th[2 * j] = angle[j + 1] - angle[j];
-            for (Py_ssize_t i = 0; i < n; i++)
-                sea_backdrive(&motors, i, th[i]);
-        }
-        Py_END_ALLOW_THREADS
-        result = PyLong_FromLong(contacts.count);
-    }
-done:
+    long count; /* contacts counted */
+} job_t;
+
+#define JOB_BUFFERS(j)                                                                        \
+    {&(j)->springs, &(j)->links, &(j)->theta, &(j)->theta_m, &(j)->sat, &(j)->acc, &(j)->rest, \
+     &(j)->state, &(j)->target, &(j)->vff, &(j)->vmax, &(j)->reach, &(j)->limp}
+
+static void job_release(job_t *j)
+{
+    Py_buffer *all[] = JOB_BUFFERS(j);
     for (size_t k = 0; k < sizeof(all) / sizeof(all[0]); k++)
         PyBuffer_Release(all[k]);
-    return result;
 }
+
+/* period(space, springs, links, steps, h, servo_rate, any_limp, collect,
+ *        theta, theta_m, sat, acc, rest, state, target, velocity_ff, speed_limit, reach, limp)
+ * -> contacts counted.  theta (n), theta_m (n), sat (n bools) and acc (n_links x 3) are
+ * updated in place, rest (n_joints) is given the springs' last rest angles and state
+ * (n_links x 2) the links' angles and angular velocities at the end; springs and
+ * links are uintptr arrays of Chipmunk pointers. Module 2 j is in-plane joint j: its output
+ * is links[j + 1] less links[j], its motor is spring j's rest. */
+static int job_parse(job_t *j, PyObject *args)
+{
+    unsigned long long space_ptr;
+    int any_limp;
+    double servo_rate;
+    if (!cp.bound) {
+        PyErr_SetString(PyExc_RuntimeError, "bind() the Chipmunk functions first");
+        return 0;
+    }
+    if (!PyArg_ParseTuple(args, "Ky*y*iddppw*w*w*w*w*w*y*y*y*y*y*", &space_ptr, &j->springs,
+                          &j->links, &j->steps, &j->h, &servo_rate, &any_limp, &j->collect,
+                          &j->theta, &j->theta_m, &j->sat, &j->acc, &j->rest, &j->state,
+                          &j->target, &j->vff, &j->vmax, &j->reach, &j->limp))
+        return 0;
+    j->space = (cpSpace *)(uintptr_t)space_ptr;
+    j->n_joints = j->springs.len / (Py_ssize_t)sizeof(uintptr_t);
+    j->n_links = j->links.len / (Py_ssize_t)sizeof(uintptr_t);
+    j->n = j->theta.len / (Py_ssize_t)sizeof(double);
+    j->count = 0;
+    if (j->n_links != j->n_joints + 1 || j->n != 2 * j->n_joints) {
+        PyErr_SetString(PyExc_ValueError, "need n_links = n_joints + 1 and 2 n_joints modules");
+    } else if (j->n_links > MAX_LINKS) {
+        PyErr_SetString(PyExc_ValueError, "at most 64 links");
+    } else if (sea_motors_on(&j->motors, j->n, &j->theta_m, &j->sat, &j->target, &j->vff,
+                             &j->vmax, &j->reach, &j->limp, any_limp, servo_rate)
+               && need(&j->acc, 3 * j->n_links * (Py_ssize_t)sizeof(double), "acc")
+               && need(&j->rest, j->n_joints * (Py_ssize_t)sizeof(double), "rest")
+               && need(&j->state, 2 * j->n_links * (Py_ssize_t)sizeof(double), "state")) {
+        return 1;
+    }
+    job_release(j);
+    return 0;
+}
+
+static void job_run(job_t *j)
+{
+    cpConstraint **spring = (cpConstraint **)j->springs.buf;
+    cpBody **link = (cpBody **)j->links.buf;
+    double *th = (double *)j->theta.buf, *rs = (double *)j->rest.buf, *m = j->motors.theta_m;
+    double angle[MAX_LINKS];
+    Py_ssize_t n = j->n, n_joints = j->n_joints, n_links = j->n_links;
+    contacts_t contacts = {link, n_links, (double *)j->acc.buf, 0};
+    for (int s = 0; s < j->steps; s++) {
+        for (Py_ssize_t i = 0; i < n; i++)
+            sea_drive(&j->motors, i, th[i], j->h);
+        for (Py_ssize_t k = 0; k < n_joints; k++) {
+            rs[k] = m[2 * k];
+            cp.set_rest(spring[k], rs[k]);
+        }
+        cp.space_step(j->space, j->h);
+        if (j->collect)
+            cp.each_arbiter(j->space, on_arbiter, &contacts);
+        for (Py_ssize_t l = 0; l < n_links; l++)
+            angle[l] = cp.body_angle(link[l]);
+        for (Py_ssize_t k = 0; k < n_joints; k++)
+            th[2 * k] = angle[k + 1] - angle[k];
+        for (Py_ssize_t i = 0; i < n; i++)
+            sea_backdrive(&j->motors, i, th[i]);
+    }
+    j->count = contacts.count;
+    double *state = (double *)j->state.buf;
+    for (Py_ssize_t l = 0; l < n_links; l++) {
+        state[2 * l] = cp.body_angle(link[l]);
+        state[2 * l + 1] = cp.body_angular_velocity(link[l]);
+    }
+}
+
+static PyObject *job_result(job_t *j) { return PyLong_FromLong(j->count); }
+
+#include "worker.h"
 
 /* points(bodies, local_x, out): out[i] = the world position of the point (local_x[i], 0) of
  * body bodies[i], as pymunk's Body.local_to_world gives it (a body may repeat); local_x None:
@@ -215,7 +245,7 @@ done:
 static PyMethodDef methods[] = {
     {"points", points, METH_VARARGS, "points(bodies, local_x or None, out): world positions"},
     {"bind", bind, METH_VARARGS, "bind(*addresses): Chipmunk's functions, as integers"},
-    {"period", period, METH_VARARGS, "one control period of substeps (see the file's comment)"},
+    {"period", period, METH_VARARGS, "one control period of substeps (see job_parse's comment)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 
-from ..backend import PhysicsBackend
+from ..backend import PhysicsBackend, SplitStep
 from ..ground_truth import GroundTruth
 from ..signals import Sensors
 from ..motor import SeaMotors
@@ -17,7 +17,7 @@ from .substeps import CompiledPeriod, compiled_available, numpy_period
 from .world import PlanarWorld, StepMeasurement
 
 
-class PlanarBackend(PhysicsBackend, GroundTruth):
+class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
     """18 SEA modules: the 9 in-plane ones (modules 1, 3, ..., joint indices 0, 2, ...) drive
     the yaw joints of `PlanarWorld`; the 9 out-of-plane ones face a rigid output held at 0 in
     the plane, so they answer on the bus and report the torque of their own spring. The motor
@@ -42,6 +42,7 @@ class PlanarBackend(PhysicsBackend, GroundTruth):
         self.motors = SeaMotors(self.n, spring_k=k, servo_rate=servo_rate)
         self.physics_dt = physics_dt
         self._compiled = CompiledPeriod(self.world) if compiled and compiled_available() else None
+        self._pending = None  # (theta, dt) of a step begun and not finished
         self.time = 0.0
         self.in_plane = np.arange(0, self.n, 2)
         self._theta = np.zeros(self.n)
@@ -61,21 +62,33 @@ class PlanarBackend(PhysicsBackend, GroundTruth):
     def command(self, mode, target, velocity_ff, speed_limit, torque_limit) -> None:
         self.motors.command(mode, target, velocity_ff, speed_limit, torque_limit)
 
-    def step(self, dt: float) -> None:
+    def _begin(self, dt: float, wait: bool) -> None:
+        """The period's substeps (SplitStep), compiled ones in the worker's thread unless
+        `wait`."""
+        self.finish_step()
         steps = max(1, int(round(dt / self.physics_dt)))
         h = dt / steps
-        world, motors, inp = self.world, self.motors, self.in_plane
         theta = self._theta.copy()
-        motors.begin()
+        self.motors.begin()
         if self._compiled is not None and self._compiled.takes(dt):
-            self._compiled.run(motors, theta, steps, h)
+            self._compiled.start(self.motors, theta, steps, h, wait)
         else:
-            numpy_period(world, motors, theta, inp, steps, h)
+            numpy_period(self.world, self.motors, theta, self.in_plane, steps, h)
+        self._pending = (theta, dt)
+        self.time += dt
+
+    def finish_step(self) -> None:
+        if self._pending is None:
+            return
+        theta, dt = self._pending
+        self._pending = None
+        world, motors = self.world, self.motors
+        if self._compiled is not None and self._compiled.running:
+            self._compiled.finish(motors)
         self._theta = theta
         self._omega = np.zeros(self.n)
-        self._omega[inp] = world.joint_rates()
+        self._omega[self.in_plane] = world.joint_rates()
         motors.end(theta, dt)
-        self.time += dt
         self.last = world.measure()
         self.path.append(world.centre_of_mass())
         self.times.append(self.time)

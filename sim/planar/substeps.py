@@ -30,7 +30,7 @@ except ImportError:  # built without a C compiler: the numpy loop does it all
 _FUNCTIONS = ("cpSpaceStep", "cpDampedRotarySpringSetRestAngle", "cpBodyGetAngle",
               "cpSpaceEachCachedArbiter", "cpArbiterGetBodies", "cpArbiterTotalImpulse",
               "cpArbiterGetCount", "cpArbiterGetPointA", "cpArbiterGetPointB",
-              "cpBodyGetPosition", "cpBodyLocalToWorld")
+              "cpBodyGetPosition", "cpBodyLocalToWorld", "cpBodyGetAngularVelocity")
 
 
 def compiled_available() -> bool:
@@ -66,6 +66,10 @@ class CompiledPeriod:
         self._space = _address(world._cp_space)
         self._springs = np.array([_address(s) for s in world._springs], dtype=np.uintp)
         self._links = np.array([_address(b._body) for b in world.bodies], dtype=np.uintp)
+        self._worker = None  # _substeps.Worker, made at the first period started in it
+        self._running = None  # (motor angles, rest angles, links' state, steps, h) of a period
+        #   not finished
+        self._result = None
 
     def takes(self, dt: float) -> bool:
         """A period with no push acting, no drag, and the world's first (checked) step done."""
@@ -74,18 +78,47 @@ class CompiledPeriod:
                 and not any(p.start <= w.time + dt and p.end > w.time for p in w.pushes))
 
     def run(self, motors, theta: np.ndarray, steps: int, h: float) -> None:
+        """The period, in the caller's thread."""
+        self.start(motors, theta, steps, h, wait=True)
+        self.finish(motors)
+
+    def start(self, motors, theta: np.ndarray, steps: int, h: float, wait: bool = False
+              ) -> None:
+        """The period, in the worker's thread (in the caller's with `wait`): until `finish`,
+        nothing may touch the world, `theta` or the motors' arrays."""
         w, contacts = self.world, self.world._contacts
         contacts._sum()  # substeps stepped the numpy way before this one, in their order
         m = motors.theta_m.copy()  # others may hold the old array, as after a numpy substep
         rest = np.empty(w.n_joints)
-        contacts._count += _substeps.period(
-            self._space, self._springs, self._links, steps, h, motors.servo_rate,
-            motors._any_limp, bool(len(w.pegs)), theta, m, motors._sat, contacts._acc, rest,
-            motors.target, motors.velocity_ff, motors.speed_limit, motors._reach,
-            motors._limp)
+        state = np.empty(2 * w.n_links)
+        args = (self._space, self._springs, self._links, steps, h, motors.servo_rate,
+                motors._any_limp, bool(len(w.pegs)), theta, m, motors._sat, contacts._acc, rest,
+                state, motors.target, motors.velocity_ff, motors.speed_limit, motors._reach,
+                motors._limp)
+        if wait:
+            self._result = _substeps.period(*args)
+        else:
+            if self._worker is None:
+                self._worker = _substeps.Worker()
+            self._worker.start(*args)
+            self._result = None
+        self._running = (m, rest, state, steps, h)
+
+    @property
+    def running(self) -> bool:
+        """A period was started and not finished."""
+        return self._running is not None
+
+    def finish(self, motors) -> None:
+        """Wait for the started period, then hand its results to the world and the motors."""
+        m, rest, state, steps, h = self._running
+        self._running = None
+        count = self._worker.wait() if self._result is None else self._result
+        w = self.world
+        w._contacts._count += count
         motors.theta_m = m
         w.rest = rest
-        w.moved()
+        w.moved(state[0::2], state[1::2])
         for _ in range(steps):  # the world's clocks, added up as its own step does
             w.time += h
             w._elapsed += h

@@ -223,9 +223,11 @@ class PlanarWorld:
     def link_angles(self) -> np.ndarray:
         return self.state()[0].copy()
 
-    def moved(self) -> None:
-        """Forget the cached state (after anything outside `step` moves a body)."""
-        self._now = None
+    def moved(self, angles: np.ndarray | None = None, rates: np.ndarray | None = None) -> None:
+        """Forget the cached state (after anything outside `step` moves a body), or take the
+        links' angles and angular velocities as read by whatever moved them (compiled
+        substeps) for it."""
+        self._now = None if angles is None else (angles, rates)
 
     def joint_angles(self) -> np.ndarray:
         a = self.state()[0]

@@ -37,14 +37,15 @@ class Embedded:
     faults: list = field(default_factory=list)  # sim.faults.Fault, in the modules
     fault_seed: int = 0
     running: tuple | None = None
+    overlap: bool = True  # a SYNC's physics runs while the loop goes on (sim.overlap): the same
+    #   numbers, on a second core; off where every core already runs a trial of its own
 
 
 def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate: float):
     """(the host's bus, the SimulatedModules, the world's ground truth or None for `ideal`)."""
     if sim.running is not None:
         bus, modules = sim.running
-        backend = modules.backend
-        return bus, modules, (backend if isinstance(backend, GroundTruth) else None)
+        return bus, modules, _ground_truth(modules)
     spec = ROBOTS[robot]
     kind = worlds.kind(sim.world)
     if sim.pushes and not kind.pushes:
@@ -58,5 +59,12 @@ def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate:
         backend.add_push(push)
     bus, modules = pair(lambda end: SimulatedModules(end, spec, backend=backend, rate=rate,
                                                      mode="lockstep", faults=list(sim.faults),
-                                                     fault_seed=sim.fault_seed))
-    return bus, modules, (backend if isinstance(backend, GroundTruth) else None)
+                                                     fault_seed=sim.fault_seed, overlap=sim.overlap))
+    return bus, modules, _ground_truth(modules)
+
+
+def _ground_truth(modules: SimulatedModules):
+    """The modules' backend as the host may read it (sim.overlap), if it has a world."""
+    backend = modules.backend
+    inner = getattr(backend, "inner", backend)
+    return backend if isinstance(inner, GroundTruth) else None

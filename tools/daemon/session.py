@@ -4,6 +4,8 @@ and enable them, run `ControlLoop`, stop, and finish the log. `Session` holds a 
 
 from __future__ import annotations
 
+import bisect
+
 import json
 import shlex
 import sys
@@ -251,12 +253,21 @@ class Ending:
         self.backend, self.until, self.stop = backend, until, stop
         self.reason: str | None = None
         self.time = 0.0  # s on the run's clock at the end of the last control cycle
-        self.path_len = 1  # centre-of-mass samples then
+        self._world_time = 0.0  # the world's clock then
+
+    @property
+    def path_len(self) -> int:
+        """The centre-of-mass samples at the end of the last control cycle: those the world
+        had taken by its clock then (a backend samples at every step; reading its clock does
+        not wait for a step under way, sim.overlap, as reading its path would)."""
+        if self.backend is None:
+            return 1
+        return bisect.bisect_right(self.backend.times, self._world_time)
 
     def control_cycle(self, t: float, cycle: int, every: int) -> None:
         self.time = t
         if self.backend is not None:
-            self.path_len = len(self.backend.path)
+            self._world_time = self.backend.time
             if self.until is not None and self.reason is None and cycle % every == 0:
                 self.reason = self.until(self.backend)
                 if self.reason:
