@@ -29,7 +29,7 @@ class WorldKind:
 KINDS: dict[str, WorldKind] = {k.name: k for k in (
     WorldKind("ideal", "ideal", "independent joints, no world", "ideal", ("snake18", "hexapod12")),
     WorldKind("free", "free", "the planar floor, no pegs", "planar", ("snake18",), True),
-    WorldKind("pegs", "pegs:SEED[:SPACING]", "a seeded random peg board", "planar",
+    WorldKind("pegs", "pegs:SEED[:SPACING[:RADIUS]]", "a seeded random peg board", "planar",
               ("snake18",), True),
     WorldKind("lattice", "lattice:SPACING[:JITTER]", "a square peg lattice", "planar",
               ("snake18",), True),

@@ -188,7 +188,7 @@ def test_a_failing_trial_is_exit_1_not_a_usage_error(tmp_path, capsys, monkeypat
     monkeypatch.setattr(session, "shape_series", broken)
     monkeypatch.setattr("tools.experiments.pressing.shape_series", broken)
     assert main(["experiment", "fig2", "--out", str(tmp_path), "--no-progress"]) == 1
-    assert "trial fig2 fig2 failed" in capsys.readouterr().err
+    assert "1 of 1 trials failed: fig2 fig2: ValueError: " in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -130,17 +130,21 @@ def run(trial: Trial) -> dict:
     log = Path(trial.out) / "logs" / f"{c}-{'seed' + str(seed) if board else 'free'}.mcap"
     s = daemon_run(c, constants, world, p["time"] - RAMP, log, ramp=RAMP,
                    until=_ended if board else None)
+    return {"controller": c, "seed": seed, "world": world, **trial_metrics(s, log),
+            "displacement_m": s["displacement_m"], "wall_s": s["wall_s"], "log": str(log),
+            "constants": constants}
+
+
+def trial_metrics(s: dict, log: Path) -> dict:
+    """A board trial's metrics, from the daemon's summary `s` and its log (the torques)."""
     peak, at_limit = torques(log, RAMP)
-    return {"controller": c, "seed": seed, "world": world,
-            "outcome": outcome(s["reason"], s["stalled"]), "end": s["reason"],
+    return {"outcome": outcome(s["reason"], s["stalled"]), "end": s["reason"],
             "time_s": s["control_time_s"], "cycles": s["cycles"],
             "progress_m": s["progress_m"],
             "progress_per_cycle_m": s["progress_m"] / s["cycles"] if s["cycles"] else None,
             "distance_m": s["distance_m"], "cycles_per_m": s["cycles_per_m"],
-            "displacement_m": s["displacement_m"], "path_length_m": s["path_length_m"],
-            "stalled_fraction": s["stalled_fraction"], "peak_torque_nm": peak,
-            "time_at_torque_limit": at_limit, "wall_s": s["wall_s"], "log": str(log),
-            "constants": constants}
+            "path_length_m": s["path_length_m"], "stalled_fraction": s["stalled_fraction"],
+            "stalled": s["stalled"], "peak_torque_nm": peak, "time_at_torque_limit": at_limit}
 
 
 def _column(rows: list[dict], key: str) -> list[float]:

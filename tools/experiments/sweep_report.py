@@ -1,0 +1,205 @@
+"""`sea experiment report DIR`: a sweep's tables and figures, rebuilt from its results store
+alone (DIR/results.csv, and DIR/grid.toml for the axes' order).
+
+Per cell of the grid and per controller, on the boards where both it and the open-loop
+serpenoid ran:
+- the open loop's stall fraction (the share of its trials that stalled, sim.progress);
+- each controller's cycles per metre over the open loop's on the same board (section VI's
+  metric, fewer is better: 0.8 means it needed a fifth fewer cycles to cover a metre), as the
+  median of the per-board ratios; and the sign-flip permutation test of the mean log ratio
+  (stats.paired_permutation), a cell marked where p < ALPHA. A board where either run covered
+  no distance (no cycles per metre) counts in neither.
+
+Figures (matplotlib), for a grid of one or two axes: `stall.png` (the open loop's stall
+fraction) and `relative_cycles_per_m.png` (one heatmap per controller, log colour scale, the
+significant cells boxed). `report.json` holds the numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from .store import ResultStore
+from .stats import paired_permutation
+from .sweep import AXES, METRICS, PARAMS
+
+REFERENCE = "serpenoid"
+ALPHA = 0.05
+
+
+def load_rows(folder: Path) -> list[dict]:
+    path = folder / "results.csv"
+    if not path.exists():
+        raise ValueError(f"{folder}: no results.csv (not a sweep's folder?)")
+    return [r for r in ResultStore(path, PARAMS, METRICS).done().values()]
+
+
+def axes_of(folder: Path, rows: list[dict]) -> dict[str, list[float]]:
+    """The grid's axes and their values, in the grid's order (from grid.toml when it is there,
+    else from the rows)."""
+    grid = folder / "grid.toml"
+    if grid.exists():
+        axes = tomllib.loads(grid.read_text()).get("axes", {})
+        return {k: [float(v) for v in vs] for k, vs in axes.items()}
+    return {a: sorted({r[f"param.{a}"] for r in rows}) for a in AXES
+            if any(r[f"param.{a}"] is not None for r in rows)}
+
+
+def cell_of(row: dict, axes) -> tuple:
+    return tuple(row[f"param.{a}"] for a in axes)
+
+
+def summarise(rows: list[dict], axes: dict[str, list[float]]) -> dict:
+    controllers = sorted({r["param.controller"] for r in rows})
+    by = {}
+    for r in rows:
+        by[(cell_of(r, axes), r["param.controller"], r["param.seed"])] = r
+    cells = [tuple(c) for c in _product(list(axes.values()))]
+    out = {"axes": axes, "controllers": controllers, "cells": []}
+    for cell in cells:
+        entry = {"cell": dict(zip(axes, cell)), "controllers": {}}
+        seeds = sorted({s for (c, _, s) in by if c == cell})
+        ref = [by.get((cell, REFERENCE, s)) for s in seeds]
+        done_ref = [r for r in ref if r is not None]
+        entry["open_loop_trials"] = len(done_ref)
+        entry["open_loop_stall_fraction"] = (
+            float(np.mean([bool(r["metric.stalled"]) for r in done_ref])) if done_ref else None)
+        for c in controllers:
+            runs = [by.get((cell, c, s)) for s in seeds]
+            pairs = [(x["metric.cycles_per_m"], y["metric.cycles_per_m"])
+                     for x, y in zip(runs, ref) if x is not None and y is not None
+                     and _positive(x["metric.cycles_per_m"]) and _positive(y["metric.cycles_per_m"])]
+            done = [x for x in runs if x is not None]
+            stats = {"trials": len(done), "pairs": len(pairs),
+                     "stall_fraction": float(np.mean([bool(x["metric.stalled"]) for x in done]))
+                     if done else None,
+                     "cycles_per_m_median": _median([x["metric.cycles_per_m"] for x in done])}
+            if c != REFERENCE and len(pairs) >= 2:
+                logs = np.log([a / b for a, b in pairs])
+                mean, p = paired_permutation(logs, np.zeros(len(logs)))
+                stats.update(relative_median=float(np.exp(np.median(logs))),
+                             relative_geometric_mean=float(np.exp(mean)), p_two_sided=p,
+                             significant=p < ALPHA,
+                             better_on=int((logs < 0).sum()))
+            entry["controllers"][c] = stats
+        out["cells"].append(entry)
+    return out
+
+
+def _product(values: list[list[float]]) -> list[tuple]:
+    if not values:
+        return [()]
+    import itertools
+    return list(itertools.product(*values))
+
+
+def _positive(x) -> bool:
+    return x is not None and math.isfinite(x) and x > 0
+
+
+def _median(xs) -> float | None:
+    v = [x for x in xs if _positive(x)]
+    return float(np.median(v)) if v else None
+
+
+def figures(summary: dict, folder: Path) -> list[str]:
+    """The heatmaps, for one or two axes (none otherwise)."""
+    axes = summary["axes"]
+    if not 1 <= len(axes) <= 2:
+        return []
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Rectangle
+
+    names = list(axes)
+    rows_v = axes[names[0]]
+    cols_v = axes[names[1]] if len(names) == 2 else [None]
+
+    def grid_of(fn):
+        g = np.full((len(rows_v), len(cols_v)), np.nan)
+        for e in summary["cells"]:
+            i = rows_v.index(e["cell"][names[0]])
+            j = cols_v.index(e["cell"][names[1]]) if len(names) == 2 else 0
+            v = fn(e)
+            g[i, j] = np.nan if v is None else v
+        return g
+
+    def frame(ax, title):
+        ax.set_title(title, fontsize=9)
+        ax.set_yticks(range(len(rows_v)), [f"{v:g}" for v in rows_v])
+        ax.set_ylabel(names[0])
+        if len(names) == 2:
+            ax.set_xticks(range(len(cols_v)), [f"{v:g}" for v in cols_v])
+            ax.set_xlabel(names[1])
+        else:
+            ax.set_xticks([])
+
+    files = []
+    fig, ax = plt.subplots(figsize=(4.5, 3.6))
+    g = grid_of(lambda e: e["open_loop_stall_fraction"])
+    im = ax.imshow(g, origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
+    for (i, j), v in np.ndenumerate(g):
+        if np.isfinite(v):
+            ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=7, color="w")
+    frame(ax, "open-loop serpenoid: stall fraction")
+    fig.colorbar(im, ax=ax)
+    fig.tight_layout()
+    path = folder / "stall.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    files.append(str(path))
+
+    others = [c for c in summary["controllers"] if c != REFERENCE]
+    if others:
+        cols = min(3, len(others))
+        nrows = math.ceil(len(others) / cols)
+        fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+        norm = LogNorm(vmin=0.5, vmax=2.0)
+        for k, c in enumerate(others):
+            ax = axs[k // cols][k % cols]
+            g = grid_of(lambda e: e["controllers"].get(c, {}).get("relative_median"))
+            im = ax.imshow(g, origin="lower", cmap="RdBu_r", norm=norm, aspect="auto")
+            for e in summary["cells"]:
+                st = e["controllers"].get(c, {})
+                if "relative_median" not in st:
+                    continue
+                i = rows_v.index(e["cell"][names[0]])
+                j = cols_v.index(e["cell"][names[1]]) if len(names) == 2 else 0
+                ax.text(j, i, f"{st['relative_median']:.2f}", ha="center", va="center",
+                        fontsize=7)
+                if st["significant"]:
+                    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2,
+                                           ec="k"))
+            frame(ax, f"{c}: cycles/m over open loop")
+            fig.colorbar(im, ax=ax)
+        for k in range(len(others), nrows * cols):
+            axs[k // cols][k % cols].axis("off")
+        fig.suptitle(f"median paired ratio (below 1: fewer cycles per metre); boxed: "
+                     f"p < {ALPHA:g}", fontsize=9)
+        fig.tight_layout()
+        path = folder / "relative_cycles_per_m.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        files.append(str(path))
+    return files
+
+
+def report(folder: str | Path) -> dict:
+    folder = Path(folder)
+    rows = load_rows(folder)
+    if not rows:
+        raise ValueError(f"{folder}/results.csv holds no finished trial")
+    summary = summarise(rows, axes_of(folder, rows))
+    summary["experiment"] = "sweep"
+    summary["trials"] = len(rows)
+    summary["files"] = figures(summary, folder)
+    (folder / "report.json").write_text(json.dumps(summary, indent=1))
+    summary["files"].append(str(folder / "report.json"))
+    return summary
