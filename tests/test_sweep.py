@@ -238,3 +238,22 @@ def test_a_tuned_controller_is_written_where_the_registry_loads_it(tmp_path):
     path = tune.write_toml(tmp_path, "three-windows", best, [1, 2], [3, 4], 8)
     assert from_toml(path).name == "three-windows"
     assert "judged on [3, 4]" in path.read_text()
+
+
+def test_the_report_pairs_boards_and_tells_backwards_from_forwards():
+    """Two boards of one cell: the open loop slides back 0.2 m a cycle, the controller goes
+    forward 0.05 m a cycle. Per metre of path the open loop needs fewer cycles (it travels
+    further, the wrong way); the progress per cycle says which went in."""
+    from tools.experiments.sweep_report import summarise
+
+    def row(controller, seed, rate):
+        return {"param.controller": controller, "param.seed": seed, "param.spacing": 0.2,
+                "metric.cycles_per_m": 1 / abs(rate), "metric.progress_per_cycle_m": rate,
+                "metric.stalled": False}
+    rows = [row("serpenoid", s, -0.2) for s in (1, 2, 3)] + \
+        [row("three-windows", s, 0.05 + 0.01 * s) for s in (1, 2, 3)]
+    cell = summarise(rows, {"spacing": [0.2]})["cells"][0]
+    tw = cell["controllers"]["three-windows"]
+    assert tw["pairs"] == 3 and tw["relative_median"] == pytest.approx(0.2 / 0.07)
+    assert tw["progress_difference"] == pytest.approx(0.27) and tw["further_on"] == 3
+    assert cell["open_loop_stall_fraction"] == 0.0

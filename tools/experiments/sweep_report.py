@@ -10,13 +10,19 @@ serpenoid ran:
   (stats.paired_permutation), a cell marked where p < ALPHA. A board where either run covered
   no distance (no cycles per metre) counts in neither.
 
+- each controller's progress per cycle along the entry direction (fig10's paired metric) less
+  the open loop's on the same board, with the same test. Cycles per metre is over the path's
+  length whichever way it went, so a snake that slides back tail first scores well on it; the
+  progress says which way (docs/experiments.md, "The regime map").
+
 Figures (matplotlib), for a grid of one or two axes: `stall.png` (the open loop's stall
-fraction) and `relative_cycles_per_m.png` (one heatmap per controller, log colour scale, the
-significant cells boxed). `report.json` holds the numbers.
+fraction), `relative_cycles_per_m.png` and `relative_progress.png` (one heatmap per
+controller, the significant cells boxed). `report.json` holds the numbers.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import tomllib
@@ -86,20 +92,34 @@ def summarise(rows: list[dict], axes: dict[str, list[float]]) -> dict:
                              relative_geometric_mean=float(np.exp(mean)), p_two_sided=p,
                              significant=p < ALPHA,
                              better_on=int((logs < 0).sum()))
+            forward = [(_rate(x), _rate(y)) for x, y in zip(runs, ref)
+                       if x is not None and y is not None]
+            stats["progress_per_cycle_mean"] = (float(np.mean([_rate(x) for x in done]))
+                                                if done else None)
+            if c != REFERENCE and len(forward) >= 2:
+                d, p = paired_permutation([a for a, _ in forward], [b for _, b in forward])
+                stats.update(progress_difference=d, progress_p=p, progress_significant=p < ALPHA,
+                             further_on=int(sum(a > b for a, b in forward)))
             entry["controllers"][c] = stats
         out["cells"].append(entry)
     return out
 
 
 def _product(values: list[list[float]]) -> list[tuple]:
-    if not values:
-        return [()]
-    import itertools
-    return list(itertools.product(*values))
+    return list(itertools.product(*values))  # one empty cell for no axes
+
+
+def _scaled(x, scale: float):
+    return None if x is None else x * scale
 
 
 def _positive(x) -> bool:
     return x is not None and math.isfinite(x) and x > 0
+
+
+def _rate(row: dict) -> float:
+    """Progress per cycle along the entry direction, m (a trial with no whole cycle: 0)."""
+    return row["metric.progress_per_cycle_m"] or 0.0
 
 
 def _median(xs) -> float | None:
@@ -157,34 +177,45 @@ def figures(summary: dict, folder: Path) -> list[str]:
     files.append(str(path))
 
     others = [c for c in summary["controllers"] if c != REFERENCE]
-    if others:
+    panels = (("relative_cycles_per_m.png", "relative_median", "significant",
+               "cycles/m over open loop", "RdBu_r", LogNorm(vmin=0.5, vmax=2.0), "{:.2f}",
+               "median paired ratio of cycles per metre (below 1: fewer cycles per metre of "
+               "path, whichever way it went)"),
+              ("relative_progress.png", "progress_difference", "progress_significant",
+               "progress/cycle minus open loop's, cm", "RdBu", None, "{:+.1f}",
+               "mean paired difference in progress per cycle along the entry direction (above "
+               "0: further in than the open loop)"))
+    for name, key, mark, title, cmap, norm, fmt, caption in panels if others else ():
+        scale = 100.0 if key == "progress_difference" else 1.0
         cols = min(3, len(others))
         nrows = math.ceil(len(others) / cols)
         fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
-        norm = LogNorm(vmin=0.5, vmax=2.0)
+        if norm is None:
+            values = [abs(e["controllers"].get(c, {}).get(key) or 0) * scale
+                      for e in summary["cells"] for c in others]
+            lim = max(values + [1e-3])
+            norm = matplotlib.colors.Normalize(-lim, lim)
         for k, c in enumerate(others):
             ax = axs[k // cols][k % cols]
-            g = grid_of(lambda e: e["controllers"].get(c, {}).get("relative_median"))
-            im = ax.imshow(g, origin="lower", cmap="RdBu_r", norm=norm, aspect="auto")
+            g = grid_of(lambda e: _scaled(e["controllers"].get(c, {}).get(key), scale))
+            im = ax.imshow(g, origin="lower", cmap=cmap, norm=norm, aspect="auto")
             for e in summary["cells"]:
                 st = e["controllers"].get(c, {})
-                if "relative_median" not in st:
+                if st.get(key) is None:
                     continue
                 i = rows_v.index(e["cell"][names[0]])
                 j = cols_v.index(e["cell"][names[1]]) if len(names) == 2 else 0
-                ax.text(j, i, f"{st['relative_median']:.2f}", ha="center", va="center",
-                        fontsize=7)
-                if st["significant"]:
+                ax.text(j, i, fmt.format(st[key] * scale), ha="center", va="center", fontsize=7)
+                if st.get(mark):
                     ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2,
                                            ec="k"))
-            frame(ax, f"{c}: cycles/m over open loop")
+            frame(ax, f"{c}: {title}")
             fig.colorbar(im, ax=ax)
         for k in range(len(others), nrows * cols):
             axs[k // cols][k % cols].axis("off")
-        fig.suptitle(f"median paired ratio (below 1: fewer cycles per metre); boxed: "
-                     f"p < {ALPHA:g}", fontsize=9)
+        fig.suptitle(f"{caption}; boxed: p < {ALPHA:g}", fontsize=9)
         fig.tight_layout()
-        path = folder / "relative_cycles_per_m.png"
+        path = folder / name
         fig.savefig(path, dpi=120)
         plt.close(fig)
         files.append(str(path))

@@ -41,6 +41,7 @@ from .sweep import AXES, METRICS, PARAMS, TIME, trial_key
 
 TUNED = ("cpg", "cpg-force", "single-amplitude", "three-windows", "six-windows", "nine-windows")
 SEARCH_SEED = 0
+DEFAULT_TIME = TIME  # s per trial, the sweep's
 # constant: (low, high, log scale); "offset_scale" multiplies the calibrated friction offset
 DMP = {"mass": (0.01, 0.25, True), "stiffness": (1.0, 25.0, True),
        "damping_ratio": (0.5, 2.0, False), "offset_scale": (0.0, 2.0, False)}
@@ -190,5 +191,3 @@ def report_json(out: Path, **parts) -> dict:
     (out / "report.json").write_text(json.dumps(report, indent=1))
     return report
 
-
-DEFAULT_TIME = TIME
