@@ -175,7 +175,8 @@ def test_ctrl_c_stops_a_sweep_and_leaves_nothing_running(tmp_path, engine):
                             text=True, start_new_session=True)
     store = tmp_path / "sweep/results.csv"
     deadline = time.time() + 120
-    while time.time() < deadline and not (store.exists() and len(store.read_text().splitlines()) >= 2):
+    while time.time() < deadline and not (store.exists()
+                                          and len(store.read_text().splitlines()) >= 2):
         time.sleep(0.2)
     os.killpg(proc.pid, signal.SIGINT)
     try:

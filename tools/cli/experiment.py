@@ -23,8 +23,9 @@ A sweep (tools/experiments/sweep.py) writes one row per trial to DIR/results.csv
 finishes; run again, it skips the trials already there, so a killed sweep resumes.
 
 Exit code: 0 when every check the experiment makes holds (fig10, fig6, fig7, calibrate and
-sweep report findings and make none; a sweep exits 1 if a trial failed), 1 when one fails. fig5 exits 1 today: 5 of its 7 checks pass,
-and the two that fail are where the simulation and the paper part (docs/experiments.md).
+sweep report findings and make none; a sweep exits 1 if a trial failed), 1 when one fails.
+fig5 exits 1 today: 5 of its 7 checks pass, and the two that fail are where the simulation and
+the paper part (docs/experiments.md).
 """
 
 from __future__ import annotations
@@ -32,11 +33,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-from dataclasses import replace
 from pathlib import Path
 
 from ..experiments import EXPERIMENTS
 from ..experiments.runner import run_trials
+from . import sweeps
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -113,14 +114,14 @@ def run(args: argparse.Namespace) -> int:
     if args.time is not None and not args.time > 2.0:
         raise ValueError(f"--time must be longer than the 2 s ramp-in, not {args.time:g}")
     if args.name == "report":
-        return _report(args)
+        return sweeps.report(args)
     for engine in ENGINES.get(args.name, ("pymunk",)) + ("matplotlib",):
         importlib.import_module(engine)  # an extra missing: one line now, not in each trial
     args.out = str(Path(args.out).resolve() / args.name)
     if args.name == "sweep":
-        return _sweep(args)
+        return sweeps.sweep(args)
     if args.name == "tune":
-        return _tune(args)
+        return sweeps.tune(args)
     module = importlib.import_module(f"tools.experiments.{args.name}")
     if args.name == "fig10":
         module.load_offsets()  # fail before any trial runs
@@ -133,132 +134,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print(report)
     return 1 if report.get("passed") is False else 0
-
-
-def _sweep(args: argparse.Namespace) -> int:
-    """Run what the store does not hold yet, then report from the store."""
-    from ..experiments import sweep, sweep_report
-    from ..experiments.store import ResultStore
-    out = Path(args.out)
-    grid = sweep.load_grid(args.grid, args)
-    trials = sweep.grid_trials(grid, str(out))
-    store = ResultStore(out / "results.csv", sweep.PARAMS, sweep.METRICS)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "grid.toml").write_text(sweep.grid_toml(grid))
-    failed = _run_missing(trials, store, args, f"({len(grid.cells())} cells x {grid.boards} "
-                          f"boards x {len(grid.controllers)} controllers)")
-    report = sweep_report.report(out)
-    report["failed"] = failed
-    if args.json:
-        print(json.dumps(report))
-    else:
-        _print_sweep(report)
-    return 1 if failed else 0
-
-
-def _run_missing(trials: list, store, args: argparse.Namespace, what: str = "") -> list[str]:
-    """Run the trials the store does not hold (with these parameters), each row stored as it
-    finishes; the keys of those that failed."""
-    done = store.done()
-    todo = [t for t in trials if not _same(done.get(t.key), t.params)]
-    if getattr(args, "keep_logs", False):
-        todo = [replace(t, params={**t.params, "keep_logs": True}) for t in todo]
-    print(f"sea experiment {args.name}: {len(trials)} trials{' ' + what if what else ''}; "
-          f"{len(trials) - len(todo)} already in {store.path}, {len(todo)} to run on "
-          f"{args.engine}", flush=True)
-    failed = []
-
-    def stored(trial, outcome) -> None:
-        store.append(trial.key, trial.params, outcome.result, engine=args.engine,
-                     wall_s=round(outcome.wall_s, 3), error=outcome.error)
-        if outcome.error is not None:
-            failed.append(trial.key)
-
-    run_trials(todo, jobs=args.jobs, progress=not args.no_progress, engine=args.engine,
-               ray_address=args.ray_address, on_outcome=stored, keep_going=True)
-    return failed
-
-
-def _tune(args: argparse.Namespace) -> int:
-    from ..experiments import tune
-    out = Path(args.out)
-    names = [n.strip() for n in args.controllers.split(",")] if args.controllers else tune.TUNED
-    controllers = tune.check_controllers(names)
-    train = tune.parse_seeds(args.train_seeds or "3100-3103", "--train-seeds")
-    judge = tune.parse_seeds(args.judge_seeds, "--judge-seeds")
-    if set(train) & set(judge):
-        raise ValueError(f"--judge-seeds must be boards the search never sees; these are "
-                         f"training boards too: {sorted(set(train) & set(judge))}")
-    time, budget = args.time or tune.DEFAULT_TIME, args.budget or 32
-    if budget < len(train):
-        raise ValueError(f"--budget {budget} is less than one set of constants on the "
-                         f"{len(train)} training boards")
-    store = tune.store_for(out)
-    plan = tune.search_trials(controllers, train, budget, time, str(out))
-    search = [t for sets in plan.values() for _, trials in sets for t in trials]
-    failed = _run_missing(search, store, args, f"of search ({budget // len(train)} sets x "
-                          f"{len(train)} boards x {len(controllers)} controllers)")
-    tuned = tune.best(plan, store.done())
-    files = [str(tune.write_toml(out / "tuned", c, r, train, judge, budget))
-             for c, r in tuned.items()]
-    trials = tune.judge_trials(tuned, judge, time, str(out))
-    failed += _run_missing(trials, store, args, "of judging")
-    table = tune.judged(store.done(), tuned, judge, time, str(out))
-    report = tune.report_json(out, train_seeds=train, judge_seeds=judge, budget=budget,
-                              search_seed=tune.SEARCH_SEED, time_s=time, tuned=tuned,
-                              judged=table, failed=failed, files=files)
-    if args.json:
-        print(json.dumps(report))
-        return 1 if failed else 0
-    print(f"judged on boards {judge[0]}..{judge[-1]} ({len(judge)}), tuned on {train}, "
-          f"{budget} trials each:")
-    for c, row in table.items():
-        line = f"  {c:17s} progress {100 * row['mean']:+6.2f} +- {100 * row['sd']:5.2f} cm/cycle"
-        if "over_open_loop" in row:
-            line += (f"; over open loop {100 * row['over_open_loop']:+.2f} (p = "
-                     f"{row['p_open_loop']:.3f}, {row['wins']}/{row['n']} boards); defaults "
-                     f"{100 * row['default_mean']:+.2f}")
-        print(line)
-    for f in files + [str(out / "report.json")]:
-        print(f"  {f}")
-    return 1 if failed else 0
-
-
-def _same(row: dict | None, params: dict) -> bool:
-    """Whether a stored row is the run of a trial with these parameters."""
-    return row is not None and all(row[f"param.{k}"] == params.get(k)
-                                   for k in params if k != "keep_logs")
-
-
-def _report(args: argparse.Namespace) -> int:
-    from ..experiments import sweep_report
-    if not args.folder:
-        raise ValueError("report: give the sweep's folder, as in `sea experiment report "
-                         "results/sweep`")
-    report = sweep_report.report(args.folder)
-    if args.json:
-        print(json.dumps(report))
-    else:
-        _print_sweep(report)
-    return 0
-
-
-def _print_sweep(report: dict) -> None:
-    print(f"sea experiment sweep: {report['trials']} trials in the store")
-    for e in report["cells"]:
-        cell = ", ".join(f"{k} {v:g}" for k, v in e["cell"].items()) or "defaults"
-        stall = e["open_loop_stall_fraction"]
-        print(f"  {cell}: open loop stalled in "
-              + ("-" if stall is None else f"{stall:.0%}") + f" of {e['open_loop_trials']}")
-        for c, st in e["controllers"].items():
-            if "relative_median" in st:
-                print(f"    {c:17s} cycles/m x{st['relative_median']:.2f} of open loop "
-                      f"(better on {st['better_on']}/{st['pairs']} boards, p = "
-                      f"{st['p_two_sided']:.3f}{', significant' if st['significant'] else ''})")
-    for f in report.get("failed", []):
-        print(f"  FAILED {f}")
-    for f in report.get("files", []):
-        print(f"  {f}")
 
 
 def _number(x: float | None) -> str:

@@ -79,7 +79,8 @@ def summarise(rows: list[dict], axes: dict[str, list[float]]) -> dict:
             runs = [by.get((cell, c, s)) for s in seeds]
             pairs = [(x["metric.cycles_per_m"], y["metric.cycles_per_m"])
                      for x, y in zip(runs, ref) if x is not None and y is not None
-                     and _positive(x["metric.cycles_per_m"]) and _positive(y["metric.cycles_per_m"])]
+                     and _positive(x["metric.cycles_per_m"])
+                     and _positive(y["metric.cycles_per_m"])]
             done = [x for x in runs if x is not None]
             stats = {"trials": len(done), "pairs": len(pairs),
                      "stall_fraction": float(np.mean([bool(x["metric.stalled"]) for x in done]))
