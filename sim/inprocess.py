@@ -13,7 +13,9 @@ The host's end is a `LockstepBus` (sea_modules.protocol.lockstep): `frames_answe
 returns only after the modules have acted, the driver knows when every answer to a SYNC is in,
 and lost feedback costs it no wait. It takes those answers in its own thread
 (`take_answers()`), so the modules' frames are queued without waking anyone: `recv()` polls
-the queue (every IDLE) for what the modules send on their own.
+the queue (every IDLE) for what the modules send on their own. The answers to a send wait
+apart for its sender, so a receiver thread that wins the GIL in the middle of a cycle does not
+take them; `recv()` hands them out too once IDLE has passed (a sender that never takes them).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ IDLE = 0.01  # s: how often silent modules get to run their clocks
 class HostEnd(can.BusABC, LockstepBus):
     def __init__(self, channel: str = "inprocess", **kwargs):
         self._queue: deque = deque()  # the modules' frames for the host; appends wake no one
+        self._answers: deque = deque()  # those queued while acting on a send(): the sender's
+        self._sending = False
         self.taps: list[Callable[[can.Message], None]] = []
         self.modules = None  # set by pair(): anything with deliver(msg) and idle()
         self.frames_answered = 0  # frames the modules have queued for the host
@@ -46,7 +50,11 @@ class HostEnd(can.BusABC, LockstepBus):
         for tap in self.taps:
             tap(msg)
         with self._lock:
-            self.modules.deliver(msg)  # which runs the modules' clocks too
+            self._sending = True
+            try:
+                self.modules.deliver(msg)  # which runs the modules' clocks too
+            finally:
+                self._sending = False
         self._last_send = time.perf_counter()
 
     def _recv_internal(self, timeout: float | None):
@@ -54,11 +62,12 @@ class HostEnd(can.BusABC, LockstepBus):
         (heartbeats, boot-up): a real module talks even when the host is silent."""
         end = None if timeout is None else time.perf_counter() + timeout
         while True:
-            if self._queue:
-                with self._read_lock:
-                    if self._queue:
+            if self._queue or (self._answers and time.perf_counter() - self._last_send >= IDLE):
+                with self._read_lock:  # answers the sender did not take: anyone's, as on a bus
+                    source = self._queue or self._answers
+                    if source:
                         self.frames_read += 1
-                        return self._queue.popleft(), False
+                        return source.popleft(), False
             if time.perf_counter() - self._last_send >= IDLE:  # the host is silent: tick
                 with self._lock:
                     self.modules.idle()
@@ -70,10 +79,11 @@ class HostEnd(can.BusABC, LockstepBus):
             time.sleep(left)
 
     def take_answers(self) -> list[can.Message]:
-        out, queued = [], self._queue
+        out = []
         with self._read_lock:  # popleft, not a copy and clear: an idle() may append meanwhile
-            while queued:
-                out.append(queued.popleft())
+            for queued in (self._answers, self._queue):
+                while queued:
+                    out.append(queued.popleft())
             self.frames_read += len(out)
         return out
 
@@ -88,7 +98,7 @@ class HostEnd(can.BusABC, LockstepBus):
         for tap in self.taps:
             tap(msg)
         self.frames_answered += 1
-        self._queue.append(msg)
+        (self._answers if self._sending else self._queue).append(msg)
 
 
 class ModuleEnd(can.BusABC):

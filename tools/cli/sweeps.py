@@ -92,7 +92,8 @@ def tune(args: argparse.Namespace) -> int:
     print(f"judged on boards {judge[0]}..{judge[-1]} ({len(judge)}), tuned on {train}, "
           f"{budget} trials each:")
     for c, row in table.items():
-        line = f"  {c:17s} progress {100 * row['mean']:+6.2f} +- {100 * row['sd']:5.2f} cm/cycle"
+        line = (f"  {c:17s} progress {100 * row['mean']:+6.2f} +- {100 * row['sd']:5.2f} "
+                f"cm/cycle, at the torque limit {row['at_torque_limit']:.0%} of the time")
         if "over_open_loop" in row:
             line += (f"; over open loop {100 * row['over_open_loop']:+.2f} (p = "
                      f"{row['p_open_loop']:.3f}, {row['wins']}/{row['n']} boards); defaults "

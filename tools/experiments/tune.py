@@ -153,16 +153,22 @@ def write_toml(folder: Path, controller: str, result: dict, train, judge, budget
 def judged(rows: dict, tuned: dict, judge: list[int], time: float, out: str) -> dict:
     """Per controller on the judging boards: tuned and default progress per cycle, and the
     paired tests against the open loop and against the defaults."""
-    def series(c, consts):
+    def series(c, consts, metric="progress_per_cycle_m"):
         keys = [_trial(c, consts, s, time, out).key for s in judge]
-        return [rows[k]["metric.progress_per_cycle_m"] or 0.0 for k in keys if k in rows]
+        return [rows[k][f"metric.{metric}"] or 0.0 for k in keys if k in rows]
+
+    def at_limit(c, consts):  # the share of control cycles with a module at its torque limit
+        return float(np.mean(series(c, consts, "time_at_torque_limit") or [0.0]))
 
     ref = series(REFERENCE, {})
-    table = {REFERENCE: {"mean": mean_sd(ref)[0], "sd": mean_sd(ref)[1], "n": len(ref)}}
+    table = {REFERENCE: {"mean": mean_sd(ref)[0], "sd": mean_sd(ref)[1], "n": len(ref),
+                         "at_torque_limit": at_limit(REFERENCE, {})}}
     for c, t in tuned.items():
         mine, default = series(c, t["constants"]), series(c, {})
         row = {"mean": mean_sd(mine)[0], "sd": mean_sd(mine)[1], "n": len(mine),
-               "default_mean": mean_sd(default)[0], "constants": t["constants"]}
+               "default_mean": mean_sd(default)[0], "constants": t["constants"],
+               "at_torque_limit": at_limit(c, t["constants"]),
+               "default_at_torque_limit": at_limit(c, {})}
         if len(mine) == len(ref):
             d, p = paired_permutation(mine, ref)
             row.update(over_open_loop=d, p_open_loop=p, wins=int(sum(
