@@ -9,15 +9,20 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
-from ..experiments import sweep as grid_module
-from ..experiments import sweep_report
-from ..experiments import tune as tuning
 from ..experiments.runner import run_trials
 from ..experiments.store import ResultStore
 
 
+def _modules():
+    """The sweep's modules, imported when a command needs them: they need the [sim] extra,
+    which `sea` on the core alone does not have."""
+    from ..experiments import sweep, sweep_report, tune
+    return sweep, sweep_report, tune
+
+
 def sweep(args: argparse.Namespace) -> int:
     """Run what the store does not hold yet, then report from the store."""
+    grid_module, sweep_report, _ = _modules()
     out = Path(args.out)
     grid = grid_module.load_grid(args.grid, args)
     trials = grid_module.grid_trials(grid, str(out))
@@ -59,6 +64,7 @@ def _run_missing(trials: list, store, args: argparse.Namespace, what: str = "") 
 
 
 def tune(args: argparse.Namespace) -> int:
+    _, _, tuning = _modules()
     out = Path(args.out)
     names = ([n.strip() for n in args.controllers.split(",")] if args.controllers
              else tuning.TUNED)
@@ -111,6 +117,7 @@ def _same(row: dict | None, params: dict) -> bool:
 
 
 def report(args: argparse.Namespace) -> int:
+    _, sweep_report, _ = _modules()
     if not args.folder:
         raise ValueError("report: give the sweep's folder, as in `sea experiment report "
                          "results/sweep`")

@@ -128,99 +128,112 @@ def _median(xs) -> float | None:
     return float(np.median(v)) if v else None
 
 
-def figures(summary: dict, folder: Path) -> list[str]:
-    """The heatmaps, for one or two axes (none otherwise)."""
-    axes = summary["axes"]
-    if not 1 <= len(axes) <= 2:
-        return []
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import LogNorm
-    from matplotlib.patches import Rectangle
+PANELS = (  # file, statistic, its significance, title, colour map, log scale, format, caption
+    ("relative_cycles_per_m.png", "relative_median", "significant", "cycles/m over open loop",
+     "RdBu_r", True, "{:.2f}", "median paired ratio of cycles per metre (below 1: fewer "
+     "cycles per metre of path, whichever way it went)"),
+    ("relative_progress.png", "progress_difference", "progress_significant",
+     "progress/cycle minus open loop's, cm", "RdBu", False, "{:+.1f}",
+     "mean paired difference in progress per cycle along the entry direction (above 0: "
+     "further in than the open loop)"),
+)
 
-    names = list(axes)
-    rows_v = axes[names[0]]
-    cols_v = axes[names[1]] if len(names) == 2 else [None]
 
-    def grid_of(fn):
-        g = np.full((len(rows_v), len(cols_v)), np.nan)
-        for e in summary["cells"]:
-            i = rows_v.index(e["cell"][names[0]])
-            j = cols_v.index(e["cell"][names[1]]) if len(names) == 2 else 0
-            v = fn(e)
-            g[i, j] = np.nan if v is None else v
+class _Heatmaps:
+    """Heatmaps over the grid's one or two axes, rows the first axis."""
+
+    def __init__(self, summary: dict, folder: Path):
+        import matplotlib
+        matplotlib.use("Agg")
+        self.summary, self.folder = summary, folder
+        self.names = list(summary["axes"])
+        self.rows = summary["axes"][self.names[0]]
+        self.cols = summary["axes"][self.names[1]] if len(self.names) == 2 else [None]
+
+    def at(self, cell: dict) -> tuple[int, int]:
+        return (self.rows.index(cell[self.names[0]]),
+                self.cols.index(cell[self.names[1]]) if len(self.names) == 2 else 0)
+
+    def grid(self, value) -> np.ndarray:
+        g = np.full((len(self.rows), len(self.cols)), np.nan)
+        for e in self.summary["cells"]:
+            v = value(e)
+            g[self.at(e["cell"])] = np.nan if v is None else v
         return g
 
-    def frame(ax, title):
+    def frame(self, ax, title: str) -> None:
         ax.set_title(title, fontsize=9)
-        ax.set_yticks(range(len(rows_v)), [f"{v:g}" for v in rows_v])
-        ax.set_ylabel(names[0])
-        if len(names) == 2:
-            ax.set_xticks(range(len(cols_v)), [f"{v:g}" for v in cols_v])
-            ax.set_xlabel(names[1])
+        ax.set_yticks(range(len(self.rows)), [f"{v:g}" for v in self.rows])
+        ax.set_ylabel(self.names[0])
+        if len(self.names) == 2:
+            ax.set_xticks(range(len(self.cols)), [f"{v:g}" for v in self.cols])
+            ax.set_xlabel(self.names[1])
         else:
             ax.set_xticks([])
 
-    files = []
-    fig, ax = plt.subplots(figsize=(4.5, 3.6))
-    g = grid_of(lambda e: e["open_loop_stall_fraction"])
-    im = ax.imshow(g, origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
-    for (i, j), v in np.ndenumerate(g):
-        if np.isfinite(v):
-            ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=7, color="w")
-    frame(ax, "open-loop serpenoid: stall fraction")
-    fig.colorbar(im, ax=ax)
-    fig.tight_layout()
-    path = folder / "stall.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    files.append(str(path))
+    def save(self, fig, name: str) -> str:
+        import matplotlib.pyplot as plt
+        fig.tight_layout()
+        path = self.folder / name
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        return str(path)
 
-    others = [c for c in summary["controllers"] if c != REFERENCE]
-    panels = (("relative_cycles_per_m.png", "relative_median", "significant",
-               "cycles/m over open loop", "RdBu_r", LogNorm(vmin=0.5, vmax=2.0), "{:.2f}",
-               "median paired ratio of cycles per metre (below 1: fewer cycles per metre of "
-               "path, whichever way it went)"),
-              ("relative_progress.png", "progress_difference", "progress_significant",
-               "progress/cycle minus open loop's, cm", "RdBu", None, "{:+.1f}",
-               "mean paired difference in progress per cycle along the entry direction (above "
-               "0: further in than the open loop)"))
-    for name, key, mark, title, cmap, norm, fmt, caption in panels if others else ():
-        scale = 100.0 if key == "progress_difference" else 1.0
+    def stall(self) -> str:
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(4.5, 3.6))
+        g = self.grid(lambda e: e["open_loop_stall_fraction"])
+        im = ax.imshow(g, origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
+        for (i, j), v in np.ndenumerate(g):
+            if np.isfinite(v):
+                ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=7, color="w")
+        self.frame(ax, "open-loop serpenoid: stall fraction")
+        fig.colorbar(im, ax=ax)
+        return self.save(fig, "stall.png")
+
+    def panel(self, others: list[str], spec: tuple) -> str:
+        import matplotlib.pyplot as plt
+        from matplotlib.colors import LogNorm, Normalize
+        from matplotlib.patches import Rectangle
+        name, key, mark, title, cmap, log, fmt, caption = spec
+        scale = 1.0 if log else 100.0
+        if log:
+            norm = LogNorm(vmin=0.5, vmax=2.0)
+        else:
+            lim = max([abs(e["controllers"].get(c, {}).get(key) or 0) * scale
+                       for e in self.summary["cells"] for c in others] + [1e-3])
+            norm = Normalize(-lim, lim)
         cols = min(3, len(others))
         nrows = math.ceil(len(others) / cols)
         fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
-        if norm is None:
-            values = [abs(e["controllers"].get(c, {}).get(key) or 0) * scale
-                      for e in summary["cells"] for c in others]
-            lim = max(values + [1e-3])
-            norm = matplotlib.colors.Normalize(-lim, lim)
         for k, c in enumerate(others):
             ax = axs[k // cols][k % cols]
-            g = grid_of(lambda e: _scaled(e["controllers"].get(c, {}).get(key), scale))
+            stats = lambda e: e["controllers"].get(c, {})  # noqa: E731
+            g = self.grid(lambda e: _scaled(stats(e).get(key), scale))
             im = ax.imshow(g, origin="lower", cmap=cmap, norm=norm, aspect="auto")
-            for e in summary["cells"]:
-                st = e["controllers"].get(c, {})
+            for e in self.summary["cells"]:
+                st = stats(e)
                 if st.get(key) is None:
                     continue
-                i = rows_v.index(e["cell"][names[0]])
-                j = cols_v.index(e["cell"][names[1]]) if len(names) == 2 else 0
+                i, j = self.at(e["cell"])
                 ax.text(j, i, fmt.format(st[key] * scale), ha="center", va="center", fontsize=7)
                 if st.get(mark):
-                    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2,
-                                           ec="k"))
-            frame(ax, f"{c}: {title}")
+                    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="k"))
+            self.frame(ax, f"{c}: {title}")
             fig.colorbar(im, ax=ax)
         for k in range(len(others), nrows * cols):
             axs[k // cols][k % cols].axis("off")
         fig.suptitle(f"{caption}; boxed: p < {ALPHA:g}", fontsize=9)
-        fig.tight_layout()
-        path = folder / name
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        files.append(str(path))
-    return files
+        return self.save(fig, name)
+
+
+def figures(summary: dict, folder: Path) -> list[str]:
+    """The heatmaps, for one or two axes (none otherwise)."""
+    if not 1 <= len(summary["axes"]) <= 2:
+        return []
+    maps = _Heatmaps(summary, folder)
+    others = [c for c in summary["controllers"] if c != REFERENCE]
+    return [maps.stall()] + ([maps.panel(others, spec) for spec in PANELS] if others else [])
 
 
 def report(folder: str | Path) -> dict:
