@@ -10,7 +10,6 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..experiments.runner import run_trials
-from ..experiments.store import ResultStore
 
 
 def _modules():
@@ -26,7 +25,7 @@ def sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     grid = grid_module.load_grid(args.grid, args)
     trials = grid_module.grid_trials(grid, str(out))
-    store = ResultStore(out / "results.csv", grid_module.PARAMS, grid_module.METRICS)
+    store = grid_module.results(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "grid.toml").write_text(grid_module.grid_toml(grid))
     failed = _run_missing(trials, store, args, f"({len(grid.cells())} cells x {grid.boards} "
@@ -64,7 +63,7 @@ def _run_missing(trials: list, store, args: argparse.Namespace, what: str = "") 
 
 
 def tune(args: argparse.Namespace) -> int:
-    _, _, tuning = _modules()
+    grid_module, _, tuning = _modules()
     out = Path(args.out)
     names = ([n.strip() for n in args.controllers.split(",")] if args.controllers
              else tuning.TUNED)
@@ -78,7 +77,7 @@ def tune(args: argparse.Namespace) -> int:
     if budget < len(train):
         raise ValueError(f"--budget {budget} is less than one set of constants on the "
                          f"{len(train)} training boards")
-    store = tuning.store_for(out)
+    store = grid_module.results(out)
     plan = tuning.search_trials(controllers, train, budget, time, str(out))
     search = [t for sets in plan.values() for _, trials in sets for t in trials]
     failed = _run_missing(search, store, args, f"of search ({budget // len(train)} sets x "

@@ -39,6 +39,7 @@ from .calibrate import load_offsets
 from .fig10 import CONTROLLERS, RAMP, _ended, trial_metrics
 from .runner import Trial
 from .session import daemon_run
+from .store import ResultStore
 
 
 @dataclass(frozen=True)
@@ -139,6 +140,11 @@ def load_grid(path: str | None, opts) -> Grid:
         grid.time = opts.time
     grid.check()
     return grid
+
+
+def results(folder: str | Path) -> ResultStore:
+    """The results store of a sweep (or a tuning run) in `folder`."""
+    return ResultStore(Path(folder) / "results.csv", PARAMS, METRICS)
 
 
 def grid_toml(grid: Grid) -> str:

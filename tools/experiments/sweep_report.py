@@ -30,9 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .store import ResultStore
 from .stats import paired_permutation
-from .sweep import AXES, METRICS, PARAMS
+from .sweep import AXES, results
 
 REFERENCE = "serpenoid"
 ALPHA = 0.05
@@ -42,7 +41,7 @@ def load_rows(folder: Path) -> list[dict]:
     path = folder / "results.csv"
     if not path.exists():
         raise ValueError(f"{folder}: no results.csv (not a sweep's folder?)")
-    return [r for r in ResultStore(path, PARAMS, METRICS).done().values()]
+    return list(results(folder).done().values())
 
 
 def axes_of(folder: Path, rows: list[dict]) -> dict[str, list[float]]:

@@ -36,8 +36,7 @@ from .calibrate import load_offsets
 from .fig10 import REFERENCE
 from .runner import Trial
 from .stats import mean_sd, paired_permutation
-from .store import ResultStore
-from .sweep import AXES, METRICS, PARAMS, TIME, trial_key
+from .sweep import AXES, TIME, trial_key
 
 TUNED = ("cpg", "cpg-force", "single-amplitude", "three-windows", "six-windows", "nine-windows")
 SEARCH_SEED = 0
@@ -186,10 +185,6 @@ def check_controllers(names) -> tuple[str, ...]:
             raise ValueError(f"tune: no search space for {n!r} (tunable: {', '.join(SPACE)})")
         describe(n)
     return tuple(names)
-
-
-def store_for(out: Path) -> ResultStore:
-    return ResultStore(out / "results.csv", PARAMS, METRICS)
 
 
 def report_json(out: Path, **parts) -> dict:
