@@ -99,8 +99,6 @@ NAMES = EXPERIMENTS + ("sweep", "report", "tune")
 def run(args: argparse.Namespace) -> int:
     if args.name not in NAMES:
         raise ValueError(f"unknown experiment {args.name!r}; valid: {', '.join(NAMES)}")
-    if args.ray_address is not None and args.engine != "ray":
-        raise ValueError("--ray-address is for --engine ray")
     for option, owners in ONLY.items():
         if getattr(args, option) not in (None, False) and args.name not in owners:
             raise ValueError(f"--{option.replace('_', '-')} is for {' and '.join(owners)}, "

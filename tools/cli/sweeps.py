@@ -136,10 +136,16 @@ def _print_sweep(report: dict) -> None:
         print(f"  {cell}: open loop stalled in "
               + ("-" if stall is None else f"{stall:.0%}") + f" of {e['open_loop_trials']}")
         for c, st in e["controllers"].items():
-            if "relative_median" in st:
-                print(f"    {c:17s} cycles/m x{st['relative_median']:.2f} of open loop "
-                      f"(better on {st['better_on']}/{st['pairs']} boards, p = "
-                      f"{st['p_two_sided']:.3f}{', significant' if st['significant'] else ''})")
+            parts = []
+            if "progress_difference" in st:  # the measure to read: which way it went
+                parts.append(f"progress {100 * st['progress_difference']:+.1f} cm/cycle on the "
+                             f"open loop's (further on {st['further_on']} boards, p = "
+                             f"{st['progress_p']:.3f})")
+            if "relative_median" in st:  # counts a slide back as travel
+                parts.append(f"cycles/m x{st['relative_median']:.2f} (p = "
+                             f"{st['p_two_sided']:.3f})")
+            if parts:
+                print(f"    {c:17s} " + "; ".join(parts))
     for f in report.get("failed", []):
         print(f"  FAILED {f}")
     for f in report.get("files", []):
