@@ -86,9 +86,11 @@ class SimulatedModules:
 
     # ------------------------------------------------------------------ running
     def run(self, stop: threading.Event | None = None,
-            on_booted: Callable[[], None] | None = None) -> None:
+            on_booted: Callable[[], None] | None = None,
+            on_step: Callable[[], None] | None = None) -> None:
         """Serve until `stop` (or `self.stop()`) is set; `on_booted()` once the modules have
-        sent their boot-up frames."""
+        sent their boot-up frames; `on_step()` after each step of the physics, in this thread
+        (where the world may be read: a viewer's feed)."""
         stop = stop or self._stop
         fw = self.firmware
         self._t0 = time.perf_counter()
@@ -102,6 +104,8 @@ class SimulatedModules:
                 behind = (wall - self._t0) - self.backend.time
                 if behind >= self.physics_dt:
                     self.backend.step(self.physics_dt * int(behind / self.physics_dt))
+                    if on_step is not None:
+                        on_step()
             horizon = min(fw.next_duty(), wall + 0.05)
             if realtime:
                 horizon = min(horizon, self._t0 + self.backend.time + self.physics_dt)
@@ -118,6 +122,8 @@ class SimulatedModules:
                 synced = self._handle(msg, self.module_time(), wall)
                 if synced and not realtime:
                     self.backend.step(self.period)
+                    if on_step is not None:
+                        on_step()
             fw.tick(self.module_time(), wall, supervise=realtime)
             self._fault_tick(wall)
 

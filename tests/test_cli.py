@@ -22,6 +22,11 @@ def test_demo_runs_and_reports(tmp_path):
     # 2 s after the ramp-in is less than one wave period: no whole period to measure yet
     assert s["cycles"] == 0 and s["distance_m"] is None and s["path_length_m"] > 0
     assert log.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    r = sea("demo", "--duration", "0.5", "--log", str(log), "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    # the one command that shows the log in Foxglove, as its last line
+    assert r.stdout.strip().splitlines()[-1].split("   ")[0].strip() == (
+        f"see it in Foxglove: sea log serve {log}")
 
 
 def test_bad_usage_exits_2_and_names_the_problem():

@@ -58,7 +58,12 @@ def test_the_daemon_runs_the_embedded_snake_and_logs_it(tmp_path, capsys):
     assert summary["path_length_m"] > 0 and summary["measured_from_s"] == 0.5
     counts = topics(log)
     assert is_finished(log)
-    assert counts["/joints"] == counts["/shape"] == 250
+    assert counts["/shape"] == 250 and counts["/joints"] == 300  # /joints: the ramp-out too
+    joints = [(t, m) for topic, t, m in read_messages(log, {"/joints"})]
+    assert Counter(m["phase"] for _, m in joints) == {"run": 250, "stop": 50}
+    # ramp-in 0.5 s and 2 s of control, then the 0.5 s ramp-out: its last cycle at 100 Hz
+    assert joints[-1][0] == pytest.approx(3.0 - 0.01)
+    assert joints[0][1]["names"] == [f"module {n}" for n in range(1, 19)]
     phases = Counter(m["phase"] for topic, _, m in read_messages(log) if topic == "/loop")
     assert phases == {"start": 1, "run": 250, "stop": 50}  # the pose read, control, ramp-out
     assert counts["/can"] > 0 and counts["/world"] > 0 and counts["/events"] == 2
@@ -170,7 +175,7 @@ def test_realtime_loop_keeps_its_deadlines(capsys):
 def wait_for_messages(log: Path, topic: str, count: int, timeout: float = 30) -> None:
     end = time.time() + timeout
     while time.time() < end:
-        if log.exists() and sum(1 for t, _, _ in read_messages(log) if t == topic) >= count:
+        if log.exists() and sum(1 for _ in read_messages(log, {topic})) >= count:
             return
         time.sleep(0.2)
     raise AssertionError(f"{log} never had {count} {topic} messages")
@@ -179,12 +184,14 @@ def wait_for_messages(log: Path, topic: str, count: int, timeout: float = 30) ->
 @pytest.mark.slow
 def test_sigterm_mid_run_finishes_the_log(tmp_path):
     log = tmp_path / "term.mcap"
+    # what is tested is the stop and the log; the rate of a 2 s realtime run on a loaded
+    # 2-core machine (this test polls the file beside it) is the realtime tests' business
     proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
-               *STALL_PROOF)
+               *STALL_PROOF, "--max-overrun-fraction", "0.5")
     wait_for_messages(log, "/joints", 200)
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 0, out + err
     assert "stopped" in out and is_finished(log)
     kinds = [m["kind"] for t, _, m in read_messages(log) if t == "/events"]
     assert kinds[0] == "start" and kinds[-1] == "stop"
@@ -209,7 +216,13 @@ def test_sigkill_mid_run_then_recover(tmp_path, capsys):
     with open(fixed, "rb") as f:  # a finished file: the summary reads, with every channel
         summary = make_reader(f).get_summary()
     assert summary.statistics.message_count >= 300 * 3
-    assert {c.topic for c in summary.channels.values()} >= {"/joints", "/shape", "/loop"}
+    assert {c.topic for c in summary.channels.values()} >= {"/joints", "/shape", "/loop",
+                                                              "/scene", "/tf", "/log"}
+    # every record copied as it was: Foxglove's protobuf messages decode, the same as before
+    killed = [(tp, t) for tp, t, _ in read_messages(log, {"/scene", "/joints"})]
+    assert [(tp, t) for tp, t, _ in read_messages(fixed, {"/scene", "/joints"})] == killed
+    scenes = [m for _, _, m in read_messages(fixed, {"/scene"})]
+    assert scenes and all(len(m["entities"]) >= 18 for m in scenes)
 
 
 @pytest.mark.slow
@@ -393,6 +406,7 @@ def test_the_writer_process_writes_what_the_callers_thread_writes(tmp_path):
     for process in (True, False):
         path = tmp_path / f"log-{process}.mcap"
         log = McapLog(path, {"run": {"robot": "snake18"}}, process=process)
+        log.start_clock(1_800_000_000_000_000_000)  # the same wall-clock start for both
         for k in range(3000):
             log.write("/joints", k * 0.01, {"setpoint": [k * 1e-3] * 18})
             if k % 50 == 0:

@@ -6,12 +6,13 @@ records. The loop no longer pays for the JSON and MCAP encoding (about 200 us a 
 100 Hz in the same thread, BENCHMARKS.md), and no writer thread competes with it for the GIL.
 
 The pipe, on stdin: frames of a 4-byte little-endian length and a pickle. The first holds
-(path, metadata); each later one, a list of items for `LogFile.write`. An empty frame or the end
-of stdin finishes the file. So does the parent's death: its end of the pipe closes, and a killed
-daemon leaves a finished log (less the batch it had not yet handed over).
+(path or None, metadata, live (host, port) or None, LogFile options); each later one, a list of items for
+`LogFile.write`. An empty frame or the end of stdin finishes the file. So does the parent's
+death: its end of the pipe closes, and a killed daemon leaves a finished log (less the batch
+it had not yet handed over).
 
-Answers, on stdout: one pickle, `{"ready": True}` once the file is open, then at the end
-`{"written": N}` or `{"error": "..."}`. SIGINT and SIGTERM are ignored: a Ctrl-C or a systemd
+Answers, on stdout: one pickle, `{"ready": True, "port": PORT or None}` once the file is open
+and the live view (if any) listens, then at the end `{"written": N}` or `{"error": "..."}`. SIGINT and SIGTERM are ignored: a Ctrl-C or a systemd
 stop reaches the whole process group, and the daemon then closes its log itself. The writer
 finishes when the daemon does.
 """
@@ -39,8 +40,11 @@ def read_frame(stream) -> bytes | None:
 
 
 def answer(out, message: dict) -> None:
-    out.write(pickle.dumps(message))
-    out.flush()
+    try:
+        out.write(pickle.dumps(message))
+        out.flush()
+    except BrokenPipeError:  # the parent went: nobody to tell (the file is finished)
+        pass
 
 
 def serve(inp, out) -> int:
@@ -48,12 +52,12 @@ def serve(inp, out) -> int:
     if first is None:
         return 0  # the parent went before it said anything
     try:
-        path, metadata = pickle.loads(first)
-        log = LogFile(path, metadata)
+        path, metadata, live, options = pickle.loads(first)
+        log = LogFile(path, metadata, live, **options)
     except Exception as exc:
         answer(out, {"error": f"{type(exc).__name__}: {exc}"})
         return 1
-    answer(out, {"ready": True})
+    answer(out, {"ready": True, "port": log.port})
     try:
         while True:
             frame = read_frame(inp)
@@ -61,7 +65,6 @@ def serve(inp, out) -> int:
                 break
             for item in pickle.loads(frame):
                 log.write(item)
-            log.flush_chunks()
         log.finish()
     except Exception as exc:  # the disk, most likely: the parent reports it
         answer(out, {"error": f"{type(exc).__name__}: {exc}"})

@@ -1,20 +1,21 @@
-"""MCAP run logs (docs/daemon.md, "Logs"): JSON-schema channels Foxglove plots without
-extensions (the channels and the encoding: `tools.logfile`).
+"""MCAP run logs (docs/daemon.md, "Logs") and their live view: the channels, the encoding and
+the writing are `tools.logfile`'s (foxglove-sdk); this module hands them over and reads them.
 
 Writing stays off the control loop's core. `McapLog.write` keeps each message (topic, time,
 dict) as it is and hands them over in batches (64 messages or 50 ms, whichever comes first),
-pickled, to a writer process (`tools.logwriter`) that encodes the JSON and writes the file.
-The pipe holds about a megabyte: when the writer falls that far behind (a lockstep run outpaces
-it, or the disk stalls), `write` waits for it rather than drop a message or let memory grow. A
-writer that died is an error at the next hand-over, not a hang. `process=False` writes in the
-caller's thread instead (`recover`, and where a process cannot be started).
+pickled, to a writer process (`tools.logwriter`) that encodes them, writes the file and serves
+the live view (`live=(host, port)`). The pipe holds about a megabyte: when the writer falls
+that far behind (a lockstep run outpaces it, or the disk stalls), `write` waits for it rather
+than drop a message or let memory grow. A writer that died is an error at the next hand-over,
+not a hang. `process=False` writes in the caller's thread instead.
 
-Kills: the file is written in chunks of 32 KiB (zstd), and a completed chunk is flushed to disk.
-A killed daemon leaves the writer to finish the file, less the batch not yet handed over; if the
-writer is killed too, `recover` rebuilds a finished, indexed file from every complete chunk.
-`read_messages` reads a file's records linearly, which also works on a file that is still being
-written or was never finished (with mcap 1.6, `get_summary()` fails on those, and mcap's
-NonSeekingReader sorts, so it reads the whole file before it yields anything).
+Kills: the file is written in chunks (zstd), each on disk as it completes. A killed daemon
+leaves the writer to finish the file, less the batch not yet handed over; if the writer is
+killed too, `recover` rebuilds a finished, indexed file from every complete chunk (with the
+`mcap` library, record for record). `read_messages` reads a file's records linearly, which
+also works on a file that is still being written or was never finished (with mcap 1.6,
+`get_summary()` fails on those, and mcap's NonSeekingReader sorts, so it reads the whole file
+before it yields anything).
 """
 
 from __future__ import annotations
@@ -29,10 +30,12 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from mcap.records import Channel, Header, Message, Metadata
+from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
 
-from .logfile import CHUNK, SCHEMAS, LogFile
+from .logfile import CHUNK, CLOCK, SCENERY, SCHEMAS, LogFile
+from .protodecode import Decoder
 from .logwriter import LENGTH
 
 try:
@@ -53,15 +56,20 @@ class McapLog:
     """A run log being written. `write` is cheap; `close` finishes the file and raises if the
     writer failed."""
 
-    def __init__(self, path: str | Path, metadata: dict[str, dict[str, str]] | None = None,
-                 process: bool = True):
-        self.path = Path(path)
+    def __init__(self, path: str | Path | None, metadata: dict[str, dict[str, str]] | None = None,
+                 process: bool = True, live: tuple[str, int] | None = None,
+                 can_frames: bool = False):
+        self.path = Path(path) if path is not None else None
         self.written = 0
+        self.live_port: int | None = None
         self._batch: list = []
         self._batch_start = 0.0
         self._proc = None
         self._ready = False
-        self._inline = None if process else LogFile(self.path, metadata)
+        options = {"can_frames": can_frames}
+        self._inline = None if process else LogFile(self.path, metadata, live, **options)
+        if not process:
+            self.live_port = self._inline.port
         if process:
             # the writer's imports (about 0.1 s) overlap the daemon's discovery: its "ready"
             # is read at the first hand-over
@@ -73,7 +81,11 @@ class McapLog:
                 pass  # not Linux, or above /proc/sys/fs/pipe-max-size: the default 64 KiB
             meta = {name: {k: str(v) for k, v in data.items()}
                     for name, data in (metadata or {}).items()}
-            self._send(pickle.dumps((str(self.path), meta)))
+            self._send(pickle.dumps((str(self.path) if self.path else None, meta, live,
+                                     options)))
+            if live is not None:  # the port is wanted now (the daemon prints the address)
+                self._ready = True
+                self.live_port = self._answer().get("port")
 
     def write(self, topic: str, t: float, message) -> None:
         """Queue one message at time t (s, the run's clock): a dict, or for /can a list of
@@ -81,6 +93,17 @@ class McapLog:
         if topic not in SCHEMAS:
             raise ValueError(f"no channel {topic!r}; channels: {', '.join(SCHEMAS)}")
         self._put((topic, t, message))
+
+    def start_clock(self, start_ns: int | None = None) -> None:
+        """The run's clock (every message's t) starts now, or at `start_ns` (wall clock):
+        the log's times count from it. Before the first message, or it counts from the
+        log's opening."""
+        self._put((CLOCK, time.time_ns() if start_ns is None else int(start_ns), None))
+
+    def add_scenery(self, scenery: dict, peak_torque: float) -> None:
+        """The world's solids (sim.solids.Scenery.as_dict()): `/world` messages that carry
+        their poses ("poses") then draw `/scene`, `/tf` and `/com` too."""
+        self._put((SCENERY, float(peak_torque), scenery))
 
     def add_metadata(self, name: str, data: dict) -> None:
         """Queue a metadata record (MCAP allows them anywhere; `read_metadata` keeps the last
@@ -90,8 +113,7 @@ class McapLog:
     def _put(self, item) -> None:
         if self._inline is not None:
             self._inline.write(item)
-            self._inline.flush_chunks()
-            self.written += item[0] is not None
+            self.written += item[0] in SCHEMAS
             return
         batch = self._batch
         if not batch:
@@ -106,7 +128,7 @@ class McapLog:
             return
         batch, self._batch = self._batch, []
         self._send(pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL))
-        self.written += sum(1 for item in batch if item[0] is not None)
+        self.written += sum(1 for item in batch if item[0] in SCHEMAS)
         if not self._ready:
             self._ready = "ready" in self._answer()
 
@@ -157,7 +179,7 @@ class McapLog:
         self._proc.wait()
 
 
-def _records(path: str | Path):
+def records(path: str | Path):
     """Every complete record of the file, in file order (chunks opened), stopping quietly at
     the first incomplete one of an unfinished file."""
     with open(path, "rb") as f:
@@ -174,24 +196,46 @@ def _records(path: str | Path):
 def check_readable(path: str | Path) -> None:
     """ValueError unless `path` is an MCAP file whose first record (its header) reads: a file
     that is the magic followed by garbage is not a log, finished or not."""
-    first = next(_records(path), None)
+    first = next(records(path), None)
     if not isinstance(first, Header):
         raise ValueError(f"{path}: not a readable MCAP log (nothing after its magic can be read)")
 
 
-def read_messages(path: str | Path) -> Iterator[tuple[str, float, dict]]:
-    """(topic, time s, message) of every readable message, in file order; works on a file that
-    is still being written or was killed (up to its last complete chunk)."""
-    topics: dict[int, str] = {}
-    for record in _records(path):
-        if isinstance(record, Channel):
-            topics[record.id] = record.topic
-        elif isinstance(record, Message) and record.channel_id in topics:
-            yield topics[record.channel_id], record.log_time / 1e9, json.loads(record.data)
+def read_messages(path: str | Path, topics: set[str] | None = None,
+                  decode: set[str] | None = None) -> Iterator[tuple[str, float, dict | None]]:
+    """(topic, time s of the run, message) of every readable message (of `topics`, if given),
+    in file order; works on a file that is still being written or was killed (up to its last
+    complete chunk). JSON messages come back as written; Foxglove's protobuf ones as dicts of
+    their fields (protobuf's JSON mapping, field names as in the .proto). Times count from the
+    run's start (the "time" metadata record; 0 in a log written before it had one). With
+    `decode`, only those topics' messages are decoded; the others come as None (counting)."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    decoder = Decoder()
+    start_ns = 0
+    for record in records(path):
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Metadata) and record.name == "time":
+            start_ns = int(record.metadata.get("start_ns", 0))
+        elif isinstance(record, Message) and record.channel_id in channels:
+            channel = channels[record.channel_id]
+            if topics is not None and channel.topic not in topics:
+                continue
+            t = (record.log_time - start_ns) / 1e9
+            if decode is not None and channel.topic not in decode:
+                yield channel.topic, t, None
+            elif channel.message_encoding == "json":
+                yield channel.topic, t, json.loads(record.data)
+            else:
+                yield channel.topic, t, decoder.decode(schemas.get(channel.schema_id),
+                                                       channel.message_encoding, record.data)
 
 
 def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
-    return {r.name: dict(r.metadata) for r in _records(path) if isinstance(r, Metadata)}
+    return {r.name: dict(r.metadata) for r in records(path) if isinstance(r, Metadata)}
 
 
 def is_finished(path: str | Path) -> bool:
@@ -201,13 +245,27 @@ def is_finished(path: str | Path) -> bool:
 
 
 def recover(src: str | Path, dst: str | Path) -> int:
-    """Rewrite every readable message (and the metadata) of `src` into a finished `dst`;
-    returns the number of messages."""
-    log = McapLog(dst, read_metadata(src), process=False)
+    """Copy every readable record of `src` (schemas, channels, messages, metadata, as they
+    are) into a finished, indexed `dst`; returns the number of messages."""
     count = 0
-    for topic, t, message in read_messages(src):
-        if topic in SCHEMAS:
-            log.write(topic, t, message)
-            count += 1
-    log.close()
+    with open(dst, "wb") as out:
+        writer = Writer(out, chunk_size=CHUNK, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="shape-compliance (sea log recover)")
+        schema_ids: dict[int, int] = {}
+        channel_ids: dict[int, int] = {}
+        for record in records(src):
+            if isinstance(record, Schema):
+                schema_ids[record.id] = writer.register_schema(record.name, record.encoding,
+                                                               record.data)
+            elif isinstance(record, Channel):
+                channel_ids[record.id] = writer.register_channel(
+                    record.topic, record.message_encoding, schema_ids.get(record.schema_id, 0),
+                    dict(record.metadata))
+            elif isinstance(record, Metadata):
+                writer.add_metadata(record.name, dict(record.metadata))
+            elif isinstance(record, Message) and record.channel_id in channel_ids:
+                writer.add_message(channel_ids[record.channel_id], record.log_time, record.data,
+                                   record.publish_time, record.sequence)
+                count += 1
+        writer.finish()
     return count

@@ -142,9 +142,9 @@ def _check_session(report: SoakReport, s: dict, log: Path, plan) -> None:
         report.problems.append(f"{where}: {log.name} is not a finished MCAP file")
     s["log_bytes"] = log.stat().st_size
     joints, events = 0, []
-    for topic, _, message in read_messages(log):
+    for topic, _, message in read_messages(log, {"/joints", "/events"}):
         if topic == "/joints":
-            joints += 1
+            joints += message.get("phase", "run") == "run"  # the ramp-out has its own
         elif topic == "/events":
             events.append(message["kind"])
     if joints != s["loop"]["cycles"]:

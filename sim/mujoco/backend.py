@@ -15,11 +15,30 @@ import numpy as np
 from ..backend import PhysicsBackend, SplitStep
 from ..ground_truth import GroundTruth
 from ..signals import Sensors
+from ..solids import Scenery, Solid, matrix_quaternions
 from ..motor import SeaMotors
 from ..robots import SNAKE18, RobotSpec
 from .model import compile_model, prefix
 from .scene import SLAB_Z0, World3D
 from .substeps import CompiledPeriod, compiled_available, numpy_period
+
+
+_KINDS = {int(mujoco.mjtGeom.mjGEOM_BOX): "box", int(mujoco.mjtGeom.mjGEOM_CAPSULE): "cylinder",
+          int(mujoco.mjtGeom.mjGEOM_CYLINDER): "cylinder", int(mujoco.mjtGeom.mjGEOM_SPHERE): "sphere"}
+
+
+def _extents(kind: int, size) -> tuple[float, float, float]:
+    """A geom's full extents along its own axes from MuJoCo's sizes (half-sizes for a box;
+    radius and half-length for a capsule, whose caps add a radius at each end, or a cylinder;
+    radius for a sphere)."""
+    r = float(size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return tuple(float(2 * x) for x in size[:3])
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return (2 * r, 2 * r, 2 * float(size[1]) + 2 * r)
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return (2 * r, 2 * r, 2 * float(size[1]))
+    return (2 * r, 2 * r, 2 * r)
 
 
 class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
@@ -116,6 +135,38 @@ class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
     def module_positions(self) -> np.ndarray:
         """(N, 3) module centres (the centre of each module's first geom)."""
         return self.data.geom_xpos[self._geoms].copy()
+
+    def scenery(self) -> Scenery:
+        """Every geom but the floor (a viewer draws its own ground) and markers under 5 mm:
+        the world body's (rocks) fixed, the others (the robot's, the platform's) moving; a
+        geom on a module's moving body is that module's."""
+        m, d = self.model, self.data
+        module_of = {int(b): i for i, b in enumerate(self._bodies)}
+        robot_root = int(m.body_rootid[self._bodies[0]])
+        fixed, moving, self._solid_geoms = [], [], []
+        for g in range(m.ngeom):
+            kind = _KINDS.get(int(m.geom_type[g]))
+            size = _extents(int(m.geom_type[g]), m.geom_size[g]) if kind else None
+            if kind is None or max(size) < 0.005:
+                continue
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom{g}"
+            body = int(m.geom_bodyid[g])
+            if body == 0:
+                quat = matrix_quaternions(d.geom_xmat[g])[0]
+                fixed.append(Solid(name, kind, size, -1, False,
+                                   tuple(np.round(np.r_[d.geom_xpos[g], quat], 6).tolist())))
+            else:
+                moving.append(Solid(name, kind, size, module_of.get(body, -1),
+                                    int(m.body_rootid[body]) == robot_root))
+                self._solid_geoms.append(g)
+        return Scenery(fixed, moving, planar=False, modules=self.n)
+
+    def solid_poses(self) -> np.ndarray:
+        """(M, 7) poses of `scenery()`'s moving geoms now."""
+        if not hasattr(self, "_solid_geoms"):
+            self.scenery()
+        g = self._solid_geoms
+        return np.hstack([self.data.geom_xpos[g], matrix_quaternions(self.data.geom_xmat[g])])
 
     def centre_of_mass(self) -> np.ndarray:
         """The whole robot's centre of mass."""

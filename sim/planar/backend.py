@@ -9,12 +9,16 @@ import numpy as np
 from ..backend import PhysicsBackend, SplitStep
 from ..ground_truth import GroundTruth
 from ..signals import Sensors
+from ..solids import Scenery, Solid, yaw_lying_quaternions
 from ..motor import SeaMotors
 from ..robots import SNAKE18, RobotSpec
 from .pegs import PegArray
 from .render import Frame
 from .substeps import CompiledPeriod, compiled_available, numpy_period
 from .world import PlanarWorld, StepMeasurement
+
+
+PEG_HEIGHT = 0.1  # m: how tall a viewer draws the pegs (the plane has no height)
 
 
 class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
@@ -125,6 +129,31 @@ class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
         """The pegs, so `sea log render` can draw the board again."""
         pegs = self.world.pegs
         return {"radius": str(pegs.radius), "pegs": json.dumps(pegs.centres.round(5).tolist())}
+
+    def scenery(self) -> Scenery:
+        """The pegs (cylinders PEG_HEIGHT tall, standing on the floor) and the modules
+        (cylinders of their diameter and length, lying along their link)."""
+        pegs, spec = self.world.pegs, self.spec
+        d = 2 * pegs.radius
+        fixed = [Solid(f"peg{i}", "cylinder", (d, d, PEG_HEIGHT), -1, False,
+                       (float(x), float(y), PEG_HEIGHT / 2, 1.0, 0.0, 0.0, 0.0))
+                 for i, (x, y) in enumerate(pegs.centres.round(5).tolist())]
+        moving = [Solid(f"module{i + 1}", "cylinder",
+                        (spec.module_diameter, spec.module_diameter, spec.module_length), i)
+                  for i in range(self.n)]
+        return Scenery(fixed, moving, planar=True, modules=self.n)
+
+    def solid_poses(self) -> np.ndarray:
+        """(18, 7) poses of the modules (Scenery.moving), lying on the floor."""
+        world = self.world
+        yaw = world.link_angles()[self._link_of_module]
+        xy = world.module_positions()
+        z = np.full((len(xy), 1), self.spec.module_diameter / 2)
+        return np.hstack([xy, z, yaw_lying_quaternions(yaw)])
+
+    @property
+    def _link_of_module(self) -> np.ndarray:
+        return np.array([i for i, g in enumerate(self.world.link_modules) for _ in g])
 
     def add_push(self, push) -> None:
         self.world.add_push(push)

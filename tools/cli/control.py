@@ -33,6 +33,7 @@ from sim import worlds
 from sim.progress import describe
 
 from ..daemon.embedded import Embedded
+from . import live
 from .bar import run_bar, wanted
 from ..daemon.session import Session, default_watchdog_ms, run_session
 
@@ -92,6 +93,11 @@ def options() -> argparse.ArgumentParser:
                    help="write an MCAP log; {time} in the name becomes the UTC start time, so "
                         "a restarted daemon does not overwrite the last run's log")
     p.add_argument("--no-can-log", action="store_true", help="leave raw frames out of the log")
+    p.add_argument("--can-frames", action="store_true",
+                   help="also log each raw frame as a /can/frame message with its fields "
+                        "decoded (Foxglove's Raw Messages and Plot panels show them; about 30 "
+                        "messages a cycle)")
+    live.add_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none unless standard error is a terminal)")
@@ -180,7 +186,8 @@ def run(args: argparse.Namespace) -> int:
                       max_overrun_fraction=args.max_overrun_fraction,
                       registers=module_registers(file_registers, args.set,
                                                  controller.n_joints, watchdog),
-                      log=args.log, can_log=not args.no_can_log)
+                      log=args.log, can_log=not args.no_can_log, live=live.address(args),
+                      can_frames=args.can_frames)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -5,12 +5,14 @@ statistics, and saves a PNG of the shape parameters over time (sigma_d and F_sig
 paper's Fig. 5).
 
 It is `sea control --sim pegs:1 --controller three-windows --duration 60 --log demo.mcap`
-followed by `sea log plot demo.mcap --preset shape -o demo-shape.png`.
+followed by `sea log plot demo.mcap --preset shape -o demo-shape.png`; it ends with the
+command that shows the log in Foxglove (`sea log serve demo.mcap`).
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 
 from . import control
 from .log import plot_preset
@@ -43,4 +45,7 @@ def run(args: argparse.Namespace) -> int:
         plot_preset(args.log, args.plot)
         if not args.json:
             print(f"  plot: {args.plot}")
+    if not args.json:
+        print(f"  see it in Foxglove: sea log serve {shlex.quote(args.log)}   (it prints the "
+              "link to open; layout: docs/foxglove-layout.json)")
     return code

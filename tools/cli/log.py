@@ -8,7 +8,8 @@ that is still being written or was killed.
     sea log candump run.mcap | python -m cantools decode "$(sea bus dbc)"
     sea log busload run.mcap --bitrate 1000000
     sea log recover killed.mcap -o fixed.mcap
-    sea log render run.mcap -o run.gif                       # the planar world, GIF or PNG strip
+    sea log render run.mcap -o run.gif                       # the world from /scene: GIF or PNG
+    sea log serve run.mcap                                   # replay it to Foxglove's live view
 """
 
 from __future__ import annotations
@@ -27,7 +28,9 @@ from sim.progress import describe, measure, wave_period
 from sim.robots import ROBOTS
 
 from ..daemon.stats import LoopStats
-from .pictures import write_pictures
+from ..scene_render import VIEWS
+from .bar import frame_bar, wanted
+from .live import add_options as add_live_options
 from ..mcaplog import check_readable, is_finished, read_messages, read_metadata, recover
 
 
@@ -70,12 +73,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap",
                      help="the finished log to write")
     rec.set_defaults(func=cmd_recover)
-    ren = cmds.add_parser("render", help="the planar world over time: .gif, or a .png strip")
+    ren = cmds.add_parser("render", help="the simulated world over time, from /scene: .gif, "
+                          "or a .png strip")
     ren.add_argument("file", help=LOG)
     ren.add_argument("-o", "--output", required=True, metavar="FILE.gif|FILE.png",
-                     help="a GIF (every 5th /world sample) or a PNG strip")
-    ren.add_argument("--world", help="the world spec, if the log does not name it (pegs:SEED...)")
+                     help="a GIF or a PNG strip of four moments")
+    ren.add_argument("--view", choices=VIEWS, default=None,
+                     help="top (from above: the planar worlds' default) or 3d (perspective: "
+                          "the 3-D worlds' default)")
+    ren.add_argument("--every", type=_positive_int, default=5, metavar="N",
+                     help="a GIF shows every Nth /scene update (5: 2 frames per second of run)")
     ren.set_defaults(func=cmd_render)
+    srv = cmds.add_parser("serve", help="replay a log to Foxglove's live view (WebSocket)")
+    srv.add_argument("file", help=LOG)
+    add_live_options(srv, always=True)
+    srv.add_argument("--speed", type=float, default=1.0, help="replay speed (1: as recorded)")
+    srv.add_argument("--loop", action="store_true", help="start again at the end")
+    srv.set_defaults(func=cmd_serve)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number, 1 or more")
+    return value
 
 
 def _bitrate(text: str) -> float:
@@ -107,7 +131,7 @@ def summarise(path: str) -> dict:
     first: dict[str, float] = {}
     last: dict[str, float] = {}
     events, loop, world_t, com = [], [], [], []
-    for topic, t, msg in read_messages(_check(path)):
+    for topic, t, msg in read_messages(_check(path), decode={"/events", "/loop", "/world"}):
         counts[topic] += 1
         first.setdefault(topic, t)
         last[topic] = t
@@ -115,8 +139,8 @@ def summarise(path: str) -> dict:
             events.append({"t": round(t, 4), **msg})
         elif topic == "/loop":
             loop.append(msg)
-        elif topic == "/world":
-            world_t.append(t)
+        elif topic == "/world" and msg.get("phase", "run") == "run":  # control, as the
+            world_t.append(t)  # daemon's summary counts it (not the ramp-out)
             com.append(msg["com"])
     start = min(first.values(), default=0.0)
     end = max(last.values(), default=0.0)
@@ -174,7 +198,7 @@ def cmd_info(args) -> int:
 def series(path: str, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
     """(times, values) of one field; values (T,) or (T, K) for arrays."""
     ts, vs = [], []
-    for tp, t, msg in read_messages(_check(path)):
+    for tp, t, msg in read_messages(_check(path), {topic}):
         if tp == topic:
             if field not in msg:
                 raise ValueError(f"{topic} has no field {field!r}; fields: {', '.join(msg)}")
@@ -221,10 +245,9 @@ def plot_fields(path: str, fields: list[str], out: str | Path, names: dict | Non
 def plot_preset(path: str | Path, out: str | Path, preset: str = "shape") -> Path:
     """shape: sigma_d and F_sigma per shape parameter (the paper's Figs. 2 and 5)."""
     names = None
-    for topic, _, msg in read_messages(_check(str(path))):
-        if topic == "/shape":
-            names = msg["names"]
-            break
+    for _, _, msg in read_messages(_check(str(path)), {"/shape"}):
+        names = msg["names"]
+        break
     if names is None:
         raise ValueError(f"{path}: no /shape messages to plot")
     return plot_fields(str(path), ["/shape.sigma_d", "/shape.force"], out, {"/shape": names})
@@ -243,14 +266,14 @@ def cmd_plot(args) -> int:
 
 def cmd_export(args) -> int:
     rows, header = [], None
-    for topic, t, msg in read_messages(_check(args.file)):
-        if topic != args.csv:
-            continue
+    for topic, t, msg in read_messages(_check(args.file), {args.csv}):
         flat = {"t": t}
         for k, v in msg.items():
-            if isinstance(v, list) and v and not isinstance(v[0], list):
+            if isinstance(v, list) and v and isinstance(v[0], str):
+                continue  # labels (the joints' names), not data
+            if isinstance(v, list) and v and not isinstance(v[0], (list, dict)):
                 flat.update({f"{k}[{i}]": x for i, x in enumerate(v)})
-            elif not isinstance(v, list):
+            elif not isinstance(v, (list, dict)):
                 flat[k] = v
         header = header or list(flat)
         rows.append(flat)
@@ -270,10 +293,9 @@ def cmd_export(args) -> int:
 # ---------------------------------------------------------------------- frames
 def frames(path: str):
     """(time s, arbitration id, data bytes) of every logged frame."""
-    for topic, _, msg in read_messages(_check(path)):
-        if topic == "/can":
-            for t, fid, data in msg["frames"]:
-                yield float(t), int(fid), bytes.fromhex(data)
+    for _, _, msg in read_messages(_check(path), {"/can"}):
+        for t, fid, data in msg["frames"]:
+            yield float(t), int(fid), bytes.fromhex(data)
 
 
 def cmd_candump(args) -> int:
@@ -314,22 +336,54 @@ def cmd_recover(args) -> int:
 
 
 def cmd_render(args) -> int:
-    _check(args.file)
-    from sim.planar import PegArray, render
-    from sim.planar.worlds import parse_world
-    meta = read_metadata(args.file).get("world")
-    if args.world:
-        pegs = parse_world(args.world)
-    elif meta:  # the pegs the world kept (those under the starting body were removed)
-        pegs = PegArray(np.array(json.loads(meta["pegs"])).reshape(-1, 2), float(meta["radius"]),
-                        "logged")
-    else:
-        raise ValueError("the log names no planar world: give --world (e.g. pegs:3)")
-    shots = [render.Frame(t, np.array(m["modules"]), np.array(m["com"]))
-             for topic, t, m in read_messages(_check(args.file)) if topic == "/world"]
-    if not shots:
-        raise ValueError(f"{args.file}: no /world messages (only the embedded planar simulator "
-                         "writes them)")
-    write_pictures(args.output, pegs, shots[::5] if args.output.endswith(".gif") else shots,
-                   "log render")
+    """The run from its /scene, seen from above (planar worlds) or in perspective (3-D)."""
+    from .. import scene_render
+    path = _check(args.file)
+    updates = [(t, m) for _, t, m in read_messages(path, {"/scene"})]
+    if not updates:
+        raise ValueError(f"{args.file}: no /scene messages (a log of a simulated world has "
+                         "them since version 0.17; a robot's log has no world to draw)")
+    planar = read_metadata(path).get("scene", {}).get("planar") == "true"
+    view = args.view or ("top" if planar else "3d")
+    shots = scene_render.shots(updates)
+    run = read_metadata(path).get("run", {})
+    title = f"{run.get('controller', '')}, " if run.get("controller") else ""
+    if not args.output.endswith(".gif"):
+        scene_render.strip(args.output, shots, view, title)
+        print(f"sea log render: wrote {args.output}", flush=True)
+        return 0
+    shots = shots[::args.every]
+    print(f"sea log render: writing {args.output}, {len(shots)} frames (Ctrl-C stops it; the "
+          "file is then incomplete)", file=sys.stderr, flush=True)
+    with frame_bar(len(shots), wanted()) as advance:
+        scene_render.animate(args.output, shots, view, title, progress=advance)
+    print(f"sea log render: wrote {args.output} ({len(shots)} frames)", flush=True)
+    return 0
+
+
+def cmd_serve(args) -> int:
+    """Replay the log to Foxglove's live view until its end (or Ctrl-C; again with --loop)."""
+    import signal
+    import threading
+
+    from ..logfile import deep_link, live_url
+    from ..replay import Replay
+    from .live import address
+    path = _check(args.file)
+    if not args.speed > 0:
+        raise ValueError(f"--speed must be positive, got {args.speed:g}")
+    host, port = address(args)
+    replay = Replay(path, host, port)
+    url = live_url(host, replay.port)
+    print(f"sea log serve: {path} on {url} ({args.speed:g}x{', looping' if args.loop else ''})"
+          f"\n  open in Foxglove: {deep_link(url)}\n  (or Open connection, Foxglove WebSocket, "
+          f"{url}); Ctrl-C stops", flush=True)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        replay.run(stop, args.speed, args.loop,
+                   on_pass=lambda n: print(f"sea log serve: sent {n} messages", flush=True))
+    finally:
+        replay.close()
     return 0

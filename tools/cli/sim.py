@@ -18,6 +18,10 @@ from sim.robots import ROBOTS
 from sim.server import MODES, SimulatedModules
 
 from ..daemon.embedded import standing_pose
+from ..logfile import deep_link, live_url
+from ..mcaplog import McapLog
+from ..worldfeed import SimFeed
+from . import live
 from .pictures import write_pictures
 
 
@@ -59,6 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--measure-from", type=float, default=0.0, metavar="S",
                    help="simulated time at which the whole periods start (the host's ramp-in "
                         "done); default 0")
+    live.add_options(p)
     p.add_argument("--json", action="store_true", help="print a JSON summary on exit")
     p.set_defaults(func=run)
 
@@ -107,13 +112,16 @@ def run(args: argparse.Namespace) -> int:
     def serving() -> None:  # once the modules have booted: a client may start at once
         print(f"sea sim: serving {len(nodes)} modules ({args.robot}, nodes {nodes.start}-"
               f"{nodes.stop - 1}) on {args.bus}, {args.mode} at {args.rate:g} Hz", flush=True)
+    feed = _live_feed(args, sim)
     try:
-        sim.run(stop, on_booted=serving)
+        sim.run(stop, on_booted=serving, on_step=feed)
     finally:
         try:
             sim.stop()
         finally:
             bus.shutdown()
+            if feed is not None:
+                feed.log.close()
     summary = _summary(args, sim, backend)
     if args.json:
         print(json.dumps(summary), flush=True)
@@ -123,6 +131,21 @@ def run(args: argparse.Namespace) -> int:
         if "cycles" in summary:
             print("  " + describe(summary), flush=True)
     return 0
+
+
+def _live_feed(args: argparse.Namespace, sim: SimulatedModules):
+    """With --live: the simulated world and its modules' sensing, served as a run's log is
+    (tools.worldfeed), or None."""
+    where = live.address(args)
+    if where is None:
+        return None
+    log = McapLog(None, live=where)
+    log.add_scenery(sim.backend.scenery().as_dict(), sim.spec.peak_torque)
+    log.start_clock()
+    url = live_url(where[0], log.live_port)
+    print(f"sea sim: live view on {url}; open in Foxglove: {deep_link(url)}", file=sys.stderr,
+          flush=True)
+    return SimFeed(log, sim.backend, [f"module {n}" for n in sim.nodes])
 
 
 def _check(args: argparse.Namespace) -> None:
@@ -138,6 +161,8 @@ def _check(args: argparse.Namespace) -> None:
                          "non-negative")
     if args.world is None and (args.push or args.snapshot or args.record):
         raise ValueError("--push, --snapshot and --record need a --world")
+    if args.world is None and live.address(args) is not None:
+        raise ValueError("--live shows a world: give --world (the ideal joints have none)")
 
 
 def _world(args: argparse.Namespace):

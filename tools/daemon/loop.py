@@ -132,6 +132,7 @@ class ControlLoop:
         self.stats = LoopStats()
         self.dt = 1.0 / config.rate
         self.t = 0.0
+        self._names = [f"module {n}" for n in group.nodes]  # /joints' arrays, by node id
 
     # ------------------------------------------------------------------ helpers
     def event(self, kind: str, text: str, level: str = "info", **extra) -> None:
@@ -319,10 +320,7 @@ class ControlLoop:
 
     def _record(self, k, fb, setpoints, start, done, deadline, last_start, skipped) -> None:
         ctl, t = self.controller, self.t
-        self.sink("/joints", t, {"setpoint": setpoints.tolist(), "position": fb.position.tolist(),
-                                 "deflection": fb.deflection.tolist(),
-                                 "torque": fb.torque.tolist(), "status": fb.status.tolist(),
-                                 "fresh": fb.fresh.tolist()})
+        self._joints(t, setpoints, fb, "run")
         self.sink("/shape", t, {"names": list(ctl.names), "sigma_0": ctl.sigma_0.tolist(),
                                 "sigma_d": ctl.sigma_d.tolist(), "force": ctl.force.tolist(),
                                 "projected": ctl.projected.tolist()})
@@ -331,6 +329,14 @@ class ControlLoop:
                      "lateness": (start - deadline) if deadline is not None else 0.0,
                      "period": (start - last_start) if last_start is not None else 0.0,
                      "skipped": skipped})
+
+    def _joints(self, t: float, setpoints, fb, phase: str) -> None:
+        """A cycle's /joints record: the setpoints sent and the feedback, by module."""
+        self.sink("/joints", t, {"names": self._names, "setpoint": setpoints.tolist(),
+                                 "position": fb.position.tolist(),
+                                 "deflection": fb.deflection.tolist(),
+                                 "torque": fb.torque.tolist(), "status": fb.status.tolist(),
+                                 "fresh": fb.fresh.tolist(), "phase": phase})
 
     def _ramp_down(self, setpoints: np.ndarray, realtime: bool, t0: float, k: int) -> None:
         """Blend the setpoints to straight over `ramp`, still watching the feedback."""
@@ -341,7 +347,8 @@ class ControlLoop:
             if realtime:
                 sleep_until(deadline)
             began = time.perf_counter()
-            self._cycle((1.0 - i / steps) * setpoints)
+            fb = self._cycle((1.0 - i / steps) * setpoints)
+            self._joints(self.t, self._sent, fb, "stop")
             self._count({"cycle": k + i - 1, "phase": "stop"}, began, deadline)
             self.t += dt
             if self._lost():

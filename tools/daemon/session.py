@@ -24,8 +24,10 @@ from sea_modules.driver import ConfigError, DiscoveryError, DriverError, StateEr
 from sea_modules.protocol import ConfigStatus, State
 from sim.progress import wave_period
 
+from ..logfile import deep_link, live_url
 from ..mcaplog import McapLog
 from ..version import version
+from ..worldfeed import WORLD_RATE, world_message
 from .capture import CanCapture
 from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
@@ -58,6 +60,8 @@ class Session:
     registers: dict = field(default_factory=dict)  # written before enabling (watchdog included)
     log: str | None = None
     can_log: bool = True
+    live: tuple[str, int] | None = None  # serve the log's channels live (host, port)
+    can_frames: bool = False  # each raw frame also on /can/frame, decoded
 
     def __post_init__(self) -> None:
         if isinstance(self.sim, str):
@@ -100,7 +104,7 @@ def run_session(s: Session, stop: threading.Event | None = None,
     end = Ending(backend, hooks.until, stop)
     log = capture = None
     try:  # the bus is open first: one that will not open leaves no log behind
-        log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata)) if s.log else None
+        log = _open_log(s, backend, hooks)
         if log and s.can_log:
             capture = _Capture(log, bus, sim, s.bus)
         return _run(s, bus, sim, backend, log, capture, end, stop)
@@ -112,6 +116,22 @@ def run_session(s: Session, stop: threading.Event | None = None,
             capture.detach()
         if log is not None:
             log.close()
+
+
+def _open_log(s: Session, backend, hooks: Hooks) -> McapLog | None:
+    """The run's log (a file, a live view, or both), with the world's solids if it has one."""
+    if not (s.log or s.live):
+        return None
+    log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata), live=s.live,
+                  can_frames=s.can_frames and s.can_log)
+    if log.live_port is not None:
+        url = live_url(s.live[0], log.live_port)
+        print(f"sea: live view on {url}; open in Foxglove: {deep_link(url)}", file=sys.stderr,
+              flush=True)
+    scenery = getattr(backend, "scenery", None)
+    if scenery is not None:
+        log.add_scenery(scenery().as_dict(), backend.spec.peak_torque)
+    return log
 
 
 def _modules(s: Session):
@@ -158,6 +178,7 @@ def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
         except DriverError as exc:  # missing modules (the environment: exit 3), modules not
             #   DISABLED (an e-stop latched, a fault) or a register a module refused (exit 1)
             if log:
+                log.start_clock()
                 log.write("/events", 0.0, {"level": "error", "kind": "setup", "text": str(exc)})
             missing = isinstance(exc, DiscoveryError)
             hint = (f"; are they powered, on this bus, at these node ids? `sea bus scan --bus "
@@ -180,6 +201,8 @@ def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
         if capture is not None:
             capture.loop = loop
         t_wall = time.perf_counter()
+        if log:
+            log.start_clock()  # the loop's t = 0: the log's times count from this wall time
         try:
             result = loop.run(stop)
         finally:
@@ -275,9 +298,9 @@ class Ending:
 
 
 def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker):
-    """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz; and the
-    run's end watch. The loop sends /loop only for control cycles, not for the ramp-out."""
-    every = max(1, int(round(rate / 10)))
+    """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz (control
+    and ramp-out: its "phase" says which); and the run's end watch."""
+    every = max(1, int(round(rate / WORLD_RATE)))
 
     def sink(topic: str, t: float, message: dict) -> None:
         run = topic == "/loop" and message["phase"] == "run"
@@ -288,9 +311,9 @@ def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker
         if log is None:
             return
         log.write(topic, t, message)
-        if backend is not None and run and message["cycle"] % every == 0:
-            log.write("/world", t, {"modules": backend.module_positions().round(5).tolist(),
-                                    "com": backend.centre_of_mass().round(5).tolist()})
+        if (backend is not None and topic == "/loop" and message["cycle"] % every == 0
+                and message["phase"] != "start"):
+            log.write("/world", t, world_message(backend, message["phase"]))
     return sink
 
 

@@ -111,8 +111,8 @@ def torques(log: Path, after: float) -> tuple[float, float]:
     and the share of those control cycles in which some module was at its torque limit."""
     limit = AT_LIMIT * register("torque_limit").default
     peak, at, n = 0.0, 0, 0
-    for topic, t, m in read_messages(log):
-        if topic == "/joints" and t >= after:
+    for _, t, m in read_messages(log, {"/joints"}):
+        if t >= after and m.get("phase", "run") == "run":  # control cycles, not the ramp-out
             tau = np.abs(m["torque"])
             peak = max(peak, float(tau.max()))
             at += bool((tau >= limit).any())

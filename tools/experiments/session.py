@@ -33,7 +33,7 @@ def daemon_run(controller: str, constants: dict, world: str, duration: float, lo
 def shape_series(log: Path) -> dict[str, np.ndarray]:
     """The /shape channel of a log as arrays over time: t, sigma_0, sigma_d, force (F_sigma),
     projected (J^T tau_ext)."""
-    rows = [(t, m) for topic, t, m in read_messages(log) if topic == "/shape"]
+    rows = [(t, m) for _, t, m in read_messages(log, {"/shape"})]
     if not rows:
         raise ValueError(f"{log}: no /shape messages")
     out = {"t": np.array([t for t, _ in rows]), "names": rows[0][1]["names"]}

@@ -1,0 +1,140 @@
+"""A run's world as Foxglove's well-known messages: `/scene` (`foxglove.SceneUpdate`), `/tf`
+(`foxglove.FrameTransforms`) and `/com` (`foxglove.PoseInFrame`), built by the log writer from
+the simulator's solids (sim/solids.py: plain data) and the `/world` samples' poses.
+
+`/scene` holds:
+- one entity per module, `module N`, its solids coloured by the module's joint torque (blue at
+  rest, red at the module's peak torque), with the torque and the spring deflection as the
+  entity's metadata (Foxglove shows them when the entity is clicked);
+- `trunk`: the robot's moving solids that belong to no module (the hexapod's body);
+- `platform`: the world's moving solids (the hexapod's rising slab);
+- `world`: the fixed solids (pegs, rocks), and `com path`: the centre of mass's path so far.
+The last two go out in the first update and again every `REPEAT` s of the run, so a viewer that
+joins a live run late, or seeks in a file, has them within that time; entities keep their id,
+so each update replaces the last.
+
+`/tf` has `world` -> `body` (the trunk's first solid, or the head module's) and `world` ->
+`module N` (each module's first solid). Poses are (x, y, z, qw, qx, qy, qz); Foxglove's
+quaternions are (x, y, z, w).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransform,
+                               FrameTransforms, KeyValuePair, LinePrimitive, Point3, Pose,
+                               PoseInFrame, Quaternion, SceneEntity, SceneUpdate,
+                               SpherePrimitive, Timestamp, Vector3)
+
+REPEAT = 1.0  # s of the run between repeats of the fixed solids and the path
+FRAME = "world"
+FIXED_COLOUR = {"box": (0.55, 0.45, 0.35, 1.0), "cylinder": (0.55, 0.55, 0.55, 1.0),
+                "sphere": (0.55, 0.55, 0.55, 1.0)}
+TRUNK_COLOUR = (0.2, 0.3, 0.55, 1.0)
+PATH_COLOUR = (0.12, 0.47, 0.71, 1.0)
+
+
+def torque_colour(torque: float, peak: float) -> tuple[float, float, float, float]:
+    """Blue at no torque to red at `peak` (or beyond), through purple."""
+    f = min(1.0, abs(torque) / peak) if peak > 0 else 0.0
+    return (0.15 + 0.8 * f, 0.3 * (1 - f), 0.85 * (1 - f) + 0.1, 1.0)
+
+
+def _pose(p) -> Pose:
+    return Pose(position=Vector3(x=p[0], y=p[1], z=p[2]),
+                orientation=Quaternion(x=p[4], y=p[5], z=p[6], w=p[3]))
+
+
+def _primitive(kind: str, pose, size, colour) -> tuple[str, object]:
+    """(the SceneEntity field, the primitive) of one solid."""
+    common = dict(pose=_pose(pose), size=Vector3(x=size[0], y=size[1], z=size[2]),
+                  color=Color(r=colour[0], g=colour[1], b=colour[2], a=colour[3]))
+    if kind == "box":
+        return "cubes", CubePrimitive(**common)
+    if kind == "cylinder":
+        return "cylinders", CylinderPrimitive(bottom_scale=1.0, top_scale=1.0, **common)
+    return "spheres", SpherePrimitive(**common)
+
+
+def _entity(eid: str, stamp: Timestamp, solids, metadata: dict | None = None) -> SceneEntity:
+    """An entity from (kind, pose, size, colour) solids."""
+    fields: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
+    for kind, pose, size, colour in solids:
+        name, prim = _primitive(kind, pose, size, colour)
+        fields[name].append(prim)
+    meta = [KeyValuePair(key=k, value=str(v)) for k, v in (metadata or {}).items()]
+    return SceneEntity(timestamp=stamp, frame_id=FRAME, id=eid, metadata=meta, **fields)
+
+
+def stamp_of(ns: int) -> Timestamp:
+    return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+class SceneMessages:
+    """Turns `/world` samples into `/scene`, `/tf` and `/com` messages for one run."""
+
+    def __init__(self, scenery: dict, peak_torque: float):
+        self.fixed = scenery["fixed"]
+        self.moving = scenery["moving"]
+        self.n = int(scenery.get("modules", 0))
+        self.peak = float(peak_torque)
+        self._of_module = [[j for j, s in enumerate(self.moving) if s["module"] == i]
+                           for i in range(self.n)]
+        self._trunk = [j for j, s in enumerate(self.moving) if s["module"] < 0 and s["robot"]]
+        self._platform = [j for j, s in enumerate(self.moving) if not s["robot"]]
+        self._path: list[tuple[float, float, float]] = []
+        self._repeated_at: float | None = None
+
+    def frame(self, t: float, ns: int, poses, com, torque=None, deflection=None
+              ) -> tuple[SceneUpdate, FrameTransforms, PoseInFrame]:
+        """The messages of one `/world` sample at run time t (s), log time ns; `torque` and
+        `deflection` (per module, N m and rad) from the latest `/joints`, if any."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        if len(poses) != len(self.moving):
+            raise ValueError(f"{len(poses)} poses for {len(self.moving)} moving solids")
+        stamp = stamp_of(ns)
+        com3 = tuple(float(c) for c in com) + (0.0,) * (3 - len(com))
+        self._path.append(com3)
+        entities = []
+        for i, solids in enumerate(self._of_module):
+            tq = float(torque[i]) if torque is not None and i < len(torque) else 0.0
+            colour = torque_colour(tq, self.peak)
+            meta = {"torque_Nm": round(tq, 4)}
+            if deflection is not None and i < len(deflection):
+                meta["deflection_rad"] = round(float(deflection[i]), 5)
+            entities.append(_entity(f"module {i + 1}", stamp, [
+                (self.moving[j]["kind"], poses[j], self.moving[j]["size"], colour)
+                for j in solids], meta))
+        if self._trunk:
+            entities.append(_entity("trunk", stamp, [
+                (self.moving[j]["kind"], poses[j], self.moving[j]["size"], TRUNK_COLOUR)
+                for j in self._trunk]))
+        if self._platform:
+            entities.append(_entity("platform", stamp, [
+                (self.moving[j]["kind"], poses[j], self.moving[j]["size"],
+                 FIXED_COLOUR[self.moving[j]["kind"]]) for j in self._platform]))
+        if self._repeated_at is None or t - self._repeated_at >= REPEAT - 1e-9:
+            self._repeated_at = t
+            entities.append(_entity("world", stamp, [
+                (s["kind"], s["pose"], s["size"], FIXED_COLOUR[s["kind"]]) for s in self.fixed]))
+            entities.append(SceneEntity(timestamp=stamp, frame_id=FRAME, id="com path", lines=[
+                LinePrimitive(thickness=0.01, points=[Point3(x=x, y=y, z=z)
+                                                     for x, y, z in self._path],
+                              color=Color(r=PATH_COLOUR[0], g=PATH_COLOUR[1], b=PATH_COLOUR[2],
+                                          a=PATH_COLOUR[3]))]))
+        transforms = [self._transform(stamp, "body", poses[self._body()])]
+        transforms += [self._transform(stamp, f"module {i + 1}", poses[s[0]])
+                       for i, s in enumerate(self._of_module) if s]
+        com_pose = PoseInFrame(timestamp=stamp, frame_id=FRAME, pose=_pose(com3 + (1, 0, 0, 0)))
+        return SceneUpdate(entities=entities), FrameTransforms(transforms=transforms), com_pose
+
+    def _body(self) -> int:
+        if self._trunk:
+            return self._trunk[0]
+        return self._of_module[0][0] if self.n and self._of_module[0] else 0
+
+    @staticmethod
+    def _transform(stamp: Timestamp, child: str, p) -> FrameTransform:
+        return FrameTransform(timestamp=stamp, parent_frame_id=FRAME, child_frame_id=child,
+                              translation=Vector3(x=p[0], y=p[1], z=p[2]),
+                              rotation=Quaternion(x=p[4], y=p[5], z=p[6], w=p[3]))
