@@ -244,3 +244,20 @@ def test_raw_frames_can_be_logged_one_message_each_with_their_fields(tmp_path):
                if m["kind"] == "FEEDBACK" and m["node"] == 1}
     logged = {m["torque"][0] for _, _, m in read_messages(log, {"/joints"})}
     assert logged <= torques
+
+
+def test_a_taken_port_is_the_environment_with_a_clear_error(tmp_path, capsys):
+    import socket
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        log = tmp_path / "run.mcap"
+        code = main(["control", "--sim", "free", "--duration", "0.2", "--live", str(port),
+                     "--log", str(log)])
+        err = capsys.readouterr().err
+        assert code == 3 and f"cannot serve the live view on ws://127.0.0.1:{port}" in err
+        assert not log.exists()  # nothing half-made left behind
+        assert main(["log", "serve", str(tmp_path / "none.mcap"), "--port", str(port)]) == 2
+        assert main(["sim", "--bus", "virtual:x", "--live", "0"]) == 2  # no world to show
+        assert "--live shows a world" in capsys.readouterr().err

@@ -23,6 +23,7 @@ a finished file from the rest.
 from __future__ import annotations
 
 import datetime
+import errno
 import json
 import time
 from pathlib import Path
@@ -116,6 +117,18 @@ def frame_message(arbitration_id: int, data: bytes) -> dict:
     return out
 
 
+def start_live(name: str, host: str, port: int, context: foxglove.Context):
+    """foxglove-sdk's WebSocket server for `context`; an OSError (EADDRINUSE for a port that
+    is taken) where it cannot listen."""
+    try:
+        return foxglove.start_server(name=name, host=host, port=port, context=context)
+    except Exception as exc:  # foxglove's own error type, with the OS's text in it
+        text = str(exc)
+        code = errno.EADDRINUSE if "in use" in text else errno.EADDRNOTAVAIL
+        raise OSError(code, f"cannot serve the live view on {live_url(host, port)} ({text}; "
+                            "a port of 0 takes any free one)") from exc
+
+
 def live_url(host: str, port: int) -> str:
     return f"ws://{f'[{host}]' if ':' in host else host}:{port}"
 
@@ -143,16 +156,19 @@ class LogFile:
         self.path = Path(path) if path is not None else None
         self.context = foxglove.Context()
         self._file = self._writer = self.server = None
+        if live is not None:  # first: a port that is taken leaves no file behind
+            self.server = start_live(LIVE_NAME, *live, self.context)
         if self.path is not None:
-            self._file = open(self.path, "wb", buffering=0)  # each chunk on disk as it is done
+            try:
+                self._file = open(self.path, "wb", buffering=0)  # each chunk on disk when done
+            except OSError:
+                if self.server is not None:
+                    self.server.stop()
+                raise
             options = MCAPWriteOptions(compression=MCAPCompression.Zstd, chunk_size=CHUNK,
                                        compression_threads=0, profile="")
             self._writer = foxglove.open_mcap(self._file, context=self.context,
                                               writer_options=options)
-        if live is not None:
-            host, port = live
-            self.server = foxglove.start_server(name=LIVE_NAME, host=host, port=port,
-                                                context=self.context)
         self._json = {topic: foxglove.Channel(topic, schema=foxglove.Schema(
             name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode()),
             message_encoding="json", context=self.context) for topic, schema in SCHEMAS.items()}

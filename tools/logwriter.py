@@ -54,6 +54,10 @@ def serve(inp, out) -> int:
     try:
         path, metadata, live, options = pickle.loads(first)
         log = LogFile(path, metadata, live, **options)
+    except OSError as exc:  # the disk, or the live view's port: the environment's
+        answer(out, {"error": exc.strerror or str(exc), "errno": exc.errno,
+                     "filename": exc.filename})
+        return 1
     except Exception as exc:
         answer(out, {"error": f"{type(exc).__name__}: {exc}"})
         return 1

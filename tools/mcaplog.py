@@ -149,6 +149,9 @@ class McapLog:
             answer = pickle.load(self._proc.stdout)
         except (EOFError, pickle.UnpicklingError):
             answer = {}
+        if answer.get("errno") is not None:  # could not open the file or the live view
+            self._proc.wait()
+            raise OSError(answer["errno"], answer["error"], answer.get("filename"))
         if "error" in answer or not answer:
             self._failed(answer.get("error"))
         return answer
@@ -160,8 +163,8 @@ class McapLog:
             except Exception:
                 why = None
         code = self._proc.wait()
-        raise RuntimeError(f"writing {self.path} failed: "
-                           f"{why or f'the log writer exited with {code}'}")
+        what = f"writing {self.path}" if self.path else "the live view"
+        raise RuntimeError(f"{what} failed: {why or f'the log writer exited with {code}'}")
 
     def close(self) -> None:
         """Write what is queued, the summary and the footer."""

@@ -12,7 +12,7 @@ from pathlib import Path
 import foxglove
 from mcap.records import Channel, Message, Schema
 
-from .logfile import LIVE_NAME
+from .logfile import LIVE_NAME, start_live
 from .mcaplog import records
 
 
@@ -22,8 +22,8 @@ class Replay:
     def __init__(self, path: str | Path, host: str, port: int):
         self.path = Path(path)
         self.context = foxglove.Context()
-        self.server = foxglove.start_server(name=f"{LIVE_NAME} replay of {self.path.name}",
-                                            host=host, port=port, context=self.context)
+        self.server = start_live(f"{LIVE_NAME} replay of {self.path.name}", host, port,
+                                 self.context)
         self.channels: dict[int, foxglove.Channel] = {}
         self.sent = 0
 
