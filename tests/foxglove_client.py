@@ -15,7 +15,8 @@ from websockets.sync.client import connect
 from tools.protodecode import Decoder
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
-MESSAGE_DATA = 0x01  # opcode of a binary message-data frame
+MESSAGE_DATA = 0x01  # opcode of a binary message-data frame (server to client)
+CLIENT_MESSAGE_DATA = 0x01  # opcode of a client's binary message-data frame
 
 
 class LiveClient:
@@ -54,6 +55,14 @@ class LiveClient:
         self._subs[sid] = channel["id"]
         self.ws.send(json.dumps({"op": "subscribe",
                                  "subscriptions": [{"id": sid, "channelId": channel["id"]}]}))
+
+    def publish(self, topic: str, message: dict, channel_id: int = 1) -> None:
+        """Advertise `topic` as a client channel (JSON) and send one message on it, as
+        Foxglove's Publish panel does."""
+        self.ws.send(json.dumps({"op": "advertise", "channels": [
+            {"id": channel_id, "topic": topic, "encoding": "json", "schemaName": ""}]}))
+        self.ws.send(struct.pack("<BI", CLIENT_MESSAGE_DATA, channel_id)
+                     + json.dumps(message).encode())
 
     def messages(self, count: int, timeout: float = 20.0) -> list[tuple[str, int, dict]]:
         """(topic, log time ns, decoded message) of the next `count` message-data frames."""

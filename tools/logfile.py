@@ -34,6 +34,7 @@ from foxglove.channels import (FrameTransformsChannel, LogChannel, PoseInFrameCh
                                SceneUpdateChannel)
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import Log, LogLevel
+from foxglove.websocket import Capability
 
 from .scene import SceneMessages, stamp_of
 
@@ -68,6 +69,10 @@ SCHEMAS = {
         "id": {"type": "integer"}, "node": {"type": "integer"}, "kind": {"type": "string"},
         "data": {"type": "string", "description": "hex"},
         "fields": {"type": "object", "description": "the DBC's signals, decoded"}}},
+    "/command": {"title": "sea.Command", "type": "object", "properties": {
+        "params": {"type": "object", "description": "the steering command as sent"},
+        "accepted": {"type": "boolean"}, "reason": {"type": "string"},
+        "values": {"type": "object", "description": "the steered parameters then"}}},
     "/world": {"title": "sea.World", "type": "object", "properties": {
         "modules": {"type": "array", "items": _ARRAY}, "com": _ARRAY,
         "phase": {"type": "string", "description": "run (control) or stop (ramp-out)"}}},
@@ -117,11 +122,46 @@ def frame_message(arbitration_id: int, data: bytes) -> dict:
     return out
 
 
-def start_live(name: str, host: str, port: int, context: foxglove.Context):
-    """foxglove-sdk's WebSocket server for `context`; an OSError (EADDRINUSE for a port that
-    is taken) where it cannot listen."""
+STEER_TOPIC = "/steer"  # a viewer publishes {"kappa": 0.3, ...} here to steer (JSON)
+
+
+class SteerFromViewer:
+    """foxglove-sdk's server listener: a Foxglove panel (Publish, or a script) that publishes
+    JSON on STEER_TOPIC steers the daemon, through its command socket like any client; the
+    outcome, taken or refused, is on `/command`."""
+
+    def __init__(self, socket_path: str):
+        self.socket_path = socket_path
+        self._topics: dict[tuple[int, int], str] = {}
+
+    def on_client_advertise(self, client, channel) -> None:
+        self._topics[(client.id, channel.id)] = channel.topic
+
+    def on_client_unadvertise(self, client, client_channel_id: int) -> None:
+        self._topics.pop((client.id, client_channel_id), None)
+
+    def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
+        if self._topics.get((client.id, client_channel_id)) != STEER_TOPIC:
+            return
+        from .steer import SteerClient
+        try:
+            params = json.loads(data)
+            with SteerClient(self.socket_path) as steer:
+                steer.request({"op": "set", "params": params})  # refusals go to /command
+        except (ValueError, OSError):
+            pass  # not JSON, or the daemon has gone: nothing to steer
+
+
+def start_live(name: str, host: str, port: int, context: foxglove.Context,
+               command_socket: str | None = None):
+    """foxglove-sdk's WebSocket server for `context` (taking steering on STEER_TOPIC when the
+    daemon has a command socket); an OSError (EADDRINUSE for a port that is taken) where it
+    cannot listen."""
+    steer = {} if command_socket is None else {
+        "capabilities": [Capability.ClientPublish], "supported_encodings": ["json"],
+        "server_listener": SteerFromViewer(command_socket)}
     try:
-        return foxglove.start_server(name=name, host=host, port=port, context=context)
+        return foxglove.start_server(name=name, host=host, port=port, context=context, **steer)
     except Exception as exc:  # foxglove's own error type, with the OS's text in it
         text = str(exc)
         code = errno.EADDRINUSE if "in use" in text else errno.EADDRNOTAVAIL
@@ -147,17 +187,19 @@ def time_metadata(start_ns: int) -> dict[str, str]:
 class LogFile:
     """The run's channels in a foxglove-sdk context, with an MCAP file (`path`) and a live
     WebSocket server (`live`: (host, port); port 0 takes a free one) as its sinks: either or
-    both. `can_frames`: each raw frame also as a `/can/frame` message, decoded."""
+    both. `can_frames`: each raw frame also as a `/can/frame` message, decoded;
+    `command_socket`: the live view's clients may steer through it (STEER_TOPIC)."""
 
     def __init__(self, path: str | Path | None, metadata: dict[str, dict[str, str]] | None = None,
-                 live: tuple[str, int] | None = None, can_frames: bool = False):
+                 live: tuple[str, int] | None = None, can_frames: bool = False,
+                 command_socket: str | None = None):
         if path is None and live is None:
             raise ValueError("a log needs a file, a live view, or both")
         self.path = Path(path) if path is not None else None
         self.context = foxglove.Context()
         self._file = self._writer = self.server = None
         if live is not None:  # first: a port that is taken leaves no file behind
-            self.server = start_live(LIVE_NAME, *live, self.context)
+            self.server = start_live(LIVE_NAME, *live, self.context, command_socket)
         if self.path is not None:
             try:
                 self._file = open(self.path, "wb", buffering=0)  # each chunk on disk when done

@@ -58,7 +58,7 @@ class McapLog:
 
     def __init__(self, path: str | Path | None, metadata: dict[str, dict[str, str]] | None = None,
                  process: bool = True, live: tuple[str, int] | None = None,
-                 can_frames: bool = False):
+                 can_frames: bool = False, command_socket: str | None = None):
         self.path = Path(path) if path is not None else None
         self.written = 0
         self.live_port: int | None = None
@@ -66,7 +66,7 @@ class McapLog:
         self._batch_start = 0.0
         self._proc = None
         self._ready = False
-        options = {"can_frames": can_frames}
+        options = {"can_frames": can_frames, "command_socket": command_socket}
         self._inline = None if process else LogFile(self.path, metadata, live, **options)
         if not process:
             self.live_port = self._inline.port

@@ -13,7 +13,7 @@ import traceback
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from ..version import version
-from . import bus, control, demo, experiment, log, sim
+from . import bus, control, demo, experiment, log, sim, steer
 from .errors import EXIT_OK, explain, writable
 
 # the options that name a file a command writes
@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true",
                         help="on an error, print the traceback as well as the message")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (demo, control, experiment, sim, bus, log):
+    for module in (demo, control, experiment, sim, bus, log, steer):
         module.register(sub)
     _describe(parser)
     return parser

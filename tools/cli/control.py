@@ -32,6 +32,9 @@ from sea_modules.protocol.registers import register as find_register
 from sim import worlds
 from sim.progress import describe
 
+from controller.steering import limits_from_table
+
+from ..daemon.commands import default_socket_path
 from ..daemon.embedded import Embedded
 from . import live
 from .bar import run_bar, wanted
@@ -98,6 +101,11 @@ def options() -> argparse.ArgumentParser:
                         "decoded (Foxglove's Raw Messages and Plot panels show them; about 30 "
                         "messages a cycle)")
     live.add_options(p)
+    p.add_argument("--command-socket", nargs="?", const=default_socket_path(), default=None,
+                   metavar="PATH",
+                   help="take steering commands (kappa, omega, amplitude, eta; the hexapod's "
+                        "height and roll) on a Unix socket, owner-only (`sea steer`, "
+                        f"docs/daemon.md, \"Steering\"); PATH defaults to {default_socket_path()}")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none unless standard error is a terminal)")
@@ -118,6 +126,11 @@ def load_controller(spec: str | None, robot: str) -> tuple[Controller, dict[str,
         registers = table.pop("registers", {})
         if not isinstance(registers, dict):
             raise ValueError(f"{name}: registers must be a table ([registers])")
+        steering = table.pop("steering", None)
+        if steering is not None:
+            if not isinstance(steering, dict):
+                raise ValueError(f"{name}: steering must be a table ([steering])")
+            registers["#steering"] = limits_from_table(steering)  # taken out by run()
         ctl = from_table(table, name)
     else:
         ctl = build(name)
@@ -176,6 +189,7 @@ def run(args: argparse.Namespace) -> int:
     from sim.faults import parse_fault
     faults = [parse_fault(text) for text in args.fault]
     controller, file_registers = load_controller(args.controller, args.robot)
+    steering = file_registers.pop("#steering", None)
     if args.log:
         args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
     watchdog = args.watchdog_ms if args.watchdog_ms is not None else default_watchdog_ms(args.rate)
@@ -187,7 +201,8 @@ def run(args: argparse.Namespace) -> int:
                       registers=module_registers(file_registers, args.set,
                                                  controller.n_joints, watchdog),
                       log=args.log, can_log=not args.no_can_log, live=live.address(args),
-                      can_frames=args.can_frames)
+                      can_frames=args.can_frames, command_socket=args.command_socket,
+                      steering=steering)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

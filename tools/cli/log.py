@@ -131,8 +131,12 @@ def summarise(path: str) -> dict:
     first: dict[str, float] = {}
     last: dict[str, float] = {}
     events, loop, world_t, com = [], [], [], []
-    for topic, t, msg in read_messages(_check(path), decode={"/events", "/loop", "/world"}):
+    commands = []
+    for topic, t, msg in read_messages(_check(path), decode={"/events", "/loop", "/world",
+                                                               "/command"}):
         counts[topic] += 1
+        if topic == "/command":
+            commands.append({"t": round(t, 4), **msg})
         first.setdefault(topic, t)
         last[topic] = t
         if topic == "/events":
@@ -152,7 +156,8 @@ def summarise(path: str) -> dict:
         "channels": {topic: {"messages": counts[topic],
                              "rate_hz": round(counts[topic] / duration, 2) if duration > 0 else None}
                      for topic in sorted(counts)},
-        "loop": stats, "events": events, "metadata": (meta := read_metadata(path)),
+        "loop": stats, "events": events, "commands": commands,
+        "metadata": (meta := read_metadata(path)),
         "progress": log_progress(world_t, com, meta.get("run", {})),
     }
 
@@ -191,6 +196,11 @@ def cmd_info(args) -> int:
         print("  " + describe(s["progress"]))
     for e in s["events"]:
         print(f"  {e['t']:9.3f} s  {e['level']:7s} {e['kind']}: {e['text']}")
+    for c in s["commands"]:
+        said = " ".join(f"{k}={v}" for k, v in (c["params"] or {}).items()) \
+            if isinstance(c["params"], dict) else repr(c["params"])
+        print(f"  {c['t']:9.3f} s  command {'taken  ' if c['accepted'] else 'REFUSED'} {said}"
+              + (f": {c['reason']}" if c["reason"] else ""))
     return 0
 
 

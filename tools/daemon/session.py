@@ -18,6 +18,7 @@ import can
 import numpy as np
 
 from controller.interface import Controller
+from controller.steering import SteeredController
 from sea_modules import ModuleGroup
 from sea_modules.bus import open_bus
 from sea_modules.driver import ConfigError, DiscoveryError, DriverError, StateError
@@ -29,6 +30,7 @@ from ..mcaplog import McapLog
 from ..version import version
 from ..worldfeed import WORLD_RATE, world_message
 from .capture import CanCapture
+from .commands import CommandServer
 from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
 from .notify import Notifier
@@ -62,6 +64,8 @@ class Session:
     can_log: bool = True
     live: tuple[str, int] | None = None  # serve the log's channels live (host, port)
     can_frames: bool = False  # each raw frame also on /can/frame, decoded
+    command_socket: str | None = None  # steering commands on this Unix socket
+    steering: dict | None = None  # the steering limits (controller.steering.Limit by name)
 
     def __post_init__(self) -> None:
         if isinstance(self.sim, str):
@@ -102,13 +106,16 @@ def run_session(s: Session, stop: threading.Event | None = None,
         # driver's receiver, so ask sooner.
         sys.setswitchinterval(0.0005)
     end = Ending(backend, hooks.until, stop)
-    log = capture = None
+    log = capture = commands = None
     try:  # the bus is open first: one that will not open leaves no log behind
+        commands = _open_commands(s)
         log = _open_log(s, backend, hooks)
         if log and s.can_log:
             capture = _Capture(log, bus, sim, s.bus)
-        return _run(s, bus, sim, backend, log, capture, end, stop)
+        return _run(s, bus, sim, backend, log, capture, end, stop, commands)
     finally:
+        if commands is not None:
+            commands.close()
         outlives = s.sim is not None and s.sim.running is not None
         if not outlives:
             bus.shutdown()
@@ -118,12 +125,24 @@ def run_session(s: Session, stop: threading.Event | None = None,
             log.close()
 
 
+def _open_commands(s: Session) -> CommandServer | None:
+    """The command channel, steering the session's controller (which it wraps), if asked."""
+    if not s.command_socket:
+        return None
+    steered = SteeredController(s.controller, s.steering)
+    server = CommandServer(s.command_socket, steered)
+    s.controller = steered
+    print(f"sea: steering commands on {s.command_socket} (sea steer --socket "
+          f"{shlex.quote(s.command_socket)} kappa=0.2)", file=sys.stderr, flush=True)
+    return server
+
+
 def _open_log(s: Session, backend, hooks: Hooks) -> McapLog | None:
     """The run's log (a file, a live view, or both), with the world's solids if it has one."""
     if not (s.log or s.live):
         return None
     log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata), live=s.live,
-                  can_frames=s.can_frames and s.can_log)
+                  can_frames=s.can_frames and s.can_log, command_socket=s.command_socket)
     if log.live_port is not None:
         url = live_url(s.live[0], log.live_port)
         print(f"sea: live view on {url}; open in Foxglove: {deep_link(url)}", file=sys.stderr,
@@ -166,7 +185,7 @@ class _Capture:
             self.bus.taps.remove(self.capture.on_message_received)
 
 
-def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
+def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:
     """The run on open modules: setup, the loop, the summary."""
     notify = Notifier()
     # the loop gives every cycle its mode's feedback deadline (LoopConfig)
@@ -196,7 +215,7 @@ def _run(s, bus, sim, backend, log, capture, end, stop) -> dict:
                             max_overrun_fraction=s.max_overrun_fraction)
         ticker = Ticker(s.rate)
         loop = ControlLoop(group, s.controller, config,
-                           sink=_sink(log, backend, s.rate, end, ticker),
+                           sink=_sink(log, backend, s.rate, end, ticker, commands),
                            on_ready=notify.ready, on_alive=notify.alive)
         if capture is not None:
             capture.loop = loop
@@ -297,7 +316,8 @@ class Ending:
                     self.stop.set()
 
 
-def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker):
+def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker,
+          commands: CommandServer | None = None):
     """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz (control
     and ramp-out: its "phase" says which); and the run's end watch."""
     every = max(1, int(round(rate / WORLD_RATE)))
@@ -308,6 +328,10 @@ def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker
             ticker.record(message)
         if run:  # t is the cycle's start: control has lasted to its end
             end.control_cycle(t + 1.0 / rate, message["cycle"], every)
+            if commands is not None:  # steering taken between this cycle and the next
+                for record in commands.take(t + 1.0 / rate):
+                    if log is not None:
+                        log.write("/command", t + 1.0 / rate, record)
         if log is None:
             return
         log.write(topic, t, message)

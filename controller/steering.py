@@ -1,0 +1,255 @@
+"""Shape as the middle layer (the paper's conclusion): a running gait's nominal parameters,
+changed by a planner while the compliant controller runs.
+
+`SteeredShape` wraps a shape function; the compliant dynamics around it (eqs. 9 and 10) are
+untouched, so sigma_d and its rate carry over every change. What can change:
+
+- `kappa` (rad): a constant curvature added to every joint the shape drives (the offset of
+  eq. 11), which turns the snake's heading;
+- `omega` (rad/s): the wave's speed. The shape is evaluated on a gait clock tau with
+  d tau / dt = omega / omega_0, so the wave and its travelling windows (eqs. 15, 16) speed up,
+  slow down or, with omega < 0, run tail to head;
+- `amplitude` (rad): A0, the nominal amplitude: every amplitude parameter (A, A1, ...) of
+  sigma_0 scaled by A0 over the shape's own;
+- `eta`: the spatial frequency, on shapes without travelling windows (a window train's
+  centres follow omega / eta, so a running change would move them all);
+- `height`, `roll`: the hexapod's H and R set-points (eq. 19's stance).
+
+Each parameter moves towards its target at most `rate` per second, within [low, high]
+(`Limit`, from the controller's TOML `[steering]` table), so the joint set-points stay
+continuous. A command is checked whole against the limits before any of it is taken (`check`):
+a value out of range or a parameter this gait does not have refuses all of it, with the reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .shapes.base import Embedded, ShapeFunction
+
+
+@dataclass(frozen=True)
+class Limit:
+    """A steerable parameter's range and slew rate (units per second)."""
+
+    low: float
+    high: float
+    rate: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite([self.low, self.high, self.rate]).all() and self.low <= self.high
+                and self.rate > 0):
+            raise ValueError(f"a steering limit needs low <= high and rate > 0, finite: {self}")
+
+
+# defaults where the TOML says nothing: ranges a snake of the paper's kind and its hexapod can
+# take, slewed slowly enough that a change alone moves a joint by well under a degree a cycle
+DEFAULT_LIMITS = {
+    "kappa": Limit(-0.4, 0.4, 0.2),
+    "omega": Limit(-3.0, 3.0, 1.0),
+    "amplitude": Limit(0.0, 1.5, 0.5),
+    "eta": Limit(0.5, 3.0, 0.5),
+    "height": Limit(0.0, 1.0, 0.2),
+    "roll": Limit(-0.5, 0.5, 0.2),
+}
+
+
+def _core(shape: ShapeFunction) -> ShapeFunction:
+    return shape.inner if isinstance(shape, Embedded) else shape
+
+
+class SteeredShape(ShapeFunction):
+    """`inner` with its nominal parameters steerable at run time (see the module)."""
+
+    def __init__(self, inner: ShapeFunction, limits: dict[str, Limit] | None = None):
+        self.inner = inner
+        self.n_joints = inner.n_joints
+        self.names = inner.names
+        core = _core(inner)
+        self._driven = (inner.indices if isinstance(inner, Embedded)
+                        else np.arange(inner.n_joints))
+        sigma0 = np.asarray(inner.nominal(0.0)[0], dtype=float)
+        self._amp_mask = np.array([n.startswith("A") for n in self.names])
+        self.amplitude0 = float(np.max(np.abs(sigma0[self._amp_mask]))) if self._amp_mask.any() \
+            else 0.0
+        self.omega0 = float(getattr(core, "omega", 0.0))
+        self.values: dict[str, float] = {}  # each steerable parameter's value now
+        if self._amp_mask.any():
+            self.values["amplitude"] = self.amplitude0
+        if self.omega0 != 0.0:
+            self.values["omega"] = self.omega0
+        if self.names == ("H", "R"):
+            self.values["height"], self.values["roll"] = (float(x) for x in sigma0)
+        else:
+            self.values["kappa"] = 0.0
+        if hasattr(core, "eta") and not hasattr(core, "windows"):
+            self.values["eta"] = float(core.eta)
+        self.limits = {k: (limits or {}).get(k, DEFAULT_LIMITS[k]) for k in self.values}
+        self.targets = dict(self.values)
+        self._tau, self._t = 0.0, 0.0  # the gait clock, and the time it was read at
+
+    # ------------------------------------------------------------------ commands
+    def check(self, command: dict) -> dict[str, float]:
+        """The command as {parameter: target}, or a ValueError naming what refuses it whole."""
+        if not isinstance(command, dict) or not command:
+            raise ValueError("a command sets one or more parameters: {name: value, ...}")
+        out = {}
+        for name, value in command.items():
+            if name not in self.values:
+                raise ValueError(f"this gait has no steerable {name!r}; it has "
+                                 f"{', '.join(sorted(self.values))}")
+            try:
+                x = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}: {value!r} is not a number") from None
+            lim = self.limits[name]
+            if not (np.isfinite(x) and lim.low <= x <= lim.high):
+                raise ValueError(f"{name} = {value!r} is outside [{lim.low:g}, {lim.high:g}]")
+            out[name] = x
+        return out
+
+    def command(self, command: dict) -> dict[str, float]:
+        """Set targets (all of the command, or none of it: `check`); returns them."""
+        targets = self.check(command)
+        self.targets.update(targets)
+        return targets
+
+    def advance(self, t: float, dt: float) -> None:
+        """Slew every parameter towards its target over dt, and fix the gait clock at t (the
+        controller's time now): from here tau runs at the new omega."""
+        self._tau = self.tau(t)
+        self._t = float(t)
+        for name, target in self.targets.items():
+            now, step = self.values[name], self.limits[name].rate * dt
+            self.values[name] = now + float(np.clip(target - now, -step, step))
+        core = _core(self.inner)
+        self._window_nominal(core)
+        if "eta" in self.values and core.eta != self.values["eta"]:
+            core.eta = self.values["eta"]
+            if hasattr(core, "basis"):  # the linear serpenoid's fixed basis (eq. 12)
+                s = np.arange(core.n_joints) * 2 * np.pi / core.n_joints
+                core.basis = np.column_stack([np.ones(core.n_joints), np.sin(core.eta * s),
+                                              np.cos(core.eta * s)])
+
+    def _window_nominal(self, core) -> None:
+        """A window train's windows that enter the body (its lattice's ghosts, eq. 16) carry
+        the nominal amplitude: the steered one, or a wrap would bring in the old."""
+        win = getattr(core, "windows", None)
+        if win is None or "amplitude" not in self.values:
+            return
+        if not hasattr(self, "_win_nominal0"):
+            self._win_nominal0 = win.nominal_values.copy()
+        new = self._win_nominal0.copy()
+        new[0] *= self._scale()[self._amp_mask][0]  # row 0: the amplitudes (A, then phi)
+        old = win.nominal_values
+        if np.array_equal(new, old):
+            return
+        ghosts = np.ones(win.n_lattice, dtype=bool)
+        ghosts[win.slots] = False
+        for row in range(len(new)):  # the fills still at the old nominal take the new
+            fill = ghosts & (win.lattice[row] == old[row])
+            win.lattice[row, fill] = new[row]
+        win.nominal_values = new
+
+    @property
+    def speed(self) -> float:
+        """d tau / dt: omega over the shape's own (1 for a gait that cannot change it)."""
+        return self.values["omega"] / self.omega0 if "omega" in self.values else 1.0
+
+    def tau(self, t: float) -> float:
+        return self._tau + (float(t) - self._t) * self.speed
+
+    # ------------------------------------------------------------------ the shape
+    def _scale(self) -> np.ndarray:
+        scale = np.ones(len(self.names))
+        if "amplitude" in self.values and self.amplitude0 > 0:
+            scale[self._amp_mask] = self.values["amplitude"] / self.amplitude0
+        return scale
+
+    def nominal(self, t):
+        sigma, rate, accel = self.inner.nominal(self.tau(t))
+        k, v = self._scale(), self.speed
+        sigma, rate, accel = sigma * k, rate * k * v, accel * k * v * v
+        if "height" in self.values:
+            sigma = np.array([self.values["height"], self.values["roll"]])
+        return sigma, rate, accel
+
+    def _offset(self, theta: np.ndarray) -> np.ndarray:
+        kappa = self.values.get("kappa", 0.0)
+        if kappa:
+            theta = theta.copy()
+            theta[self._driven] += kappa
+        return theta
+
+    def theta(self, sigma, t):
+        return self._offset(self.inner.theta(sigma, self.tau(t)))
+
+    def jacobian(self, sigma, t):
+        return self.inner.jacobian(sigma, self.tau(t))
+
+    def evaluate(self, sigma, t):
+        theta, jac = self.inner.evaluate(sigma, self.tau(t))
+        return self._offset(theta), jac
+
+    # jacobian_rate: the base class's central differences in t go through tau(t), which
+    # gives d J / dt = speed * d J / d tau + sum_k d J / d sigma_k sigma_rate_k
+
+    def recirculate(self, t, sigma):
+        return self.inner.recirculate(self.tau(t), sigma)
+
+    def shift(self, values, n, fill=0.0):
+        return self.inner.shift(values, n, fill)
+
+    def reset(self):
+        self.inner.reset()
+        self._tau, self._t = 0.0, 0.0
+        self._window_nominal(_core(self.inner))
+
+
+def limits_from_table(table: dict | None) -> dict[str, Limit]:
+    """`[steering]` of a controller's TOML: `name = {low = .., high = .., rate = ..}`."""
+    out = {}
+    for name, spec in (table or {}).items():
+        if name not in DEFAULT_LIMITS:
+            raise ValueError(f"[steering] {name}: not a steerable parameter; they are "
+                             f"{', '.join(DEFAULT_LIMITS)}")
+        if not isinstance(spec, dict) or set(spec) - {"low", "high", "rate"}:
+            raise ValueError(f"[steering] {name}: a table of low, high and rate")
+        base = DEFAULT_LIMITS[name]
+        out[name] = Limit(float(spec.get("low", base.low)), float(spec.get("high", base.high)),
+                          float(spec.get("rate", base.rate)))
+    return out
+
+
+class SteeredController:
+    """A `ShapeController` whose shape is a `SteeredShape`: the same controller (its name,
+    robot, shape state, compliance), with `command` taking a planner's targets and each `step`
+    slewing towards them first."""
+
+    def __init__(self, controller, limits: dict[str, Limit] | None = None):
+        from .shape_controller import ShapeController
+        if not isinstance(controller, ShapeController):
+            raise ValueError(f"{getattr(controller, 'name', controller)!r} is not a shape "
+                             "controller: only shape-based gaits take steering commands")
+        if not isinstance(controller.shape, SteeredShape):
+            controller.shape = SteeredShape(controller.shape, limits)
+        self.inner = controller
+        self.steering: SteeredShape = controller.shape
+        self.inner.reset()
+
+    def __getattr__(self, name: str):
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def command(self, command: dict) -> dict[str, float]:
+        return self.steering.command(command)
+
+    def reset(self, t0: float = 0.0) -> np.ndarray:
+        return self.inner.reset(t0)
+
+    def step(self, tau_ext: np.ndarray, dt: float) -> np.ndarray:
+        self.steering.advance(self.inner.t, dt)
+        return self.inner.step(tau_ext, dt)

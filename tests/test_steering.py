@@ -1,0 +1,240 @@
+"""Steering a running gait (issue 18): the steered shape against the unsteered one, the
+command checks, and a daemon driven through its Unix socket as a planner would drive it."""
+
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.registry import build
+from controller.steering import SteeredController
+from tools.mcaplog import read_messages
+from tools.steer import SteerClient, SteerRefused
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("name", ["serpenoid", "three-windows", "nine-windows",
+                                  "single-amplitude", "hexapod-level"])
+def test_a_steered_gait_left_alone_is_the_gait_bit_for_bit(name):
+    plain, steered = build(name), SteeredController(build(name))
+    rng = np.random.default_rng(3)
+    a, b = [plain.reset()], [steered.reset()]
+    for _ in range(400):
+        tau = rng.normal(0, 0.3, plain.n_joints)
+        a.append(plain.step(tau, 0.01))
+        b.append(steered.step(tau, 0.01))
+    assert np.array_equal(np.array(a), np.array(b))
+
+
+def test_omega_runs_the_wave_on_a_gait_clock():
+    """On the serpenoid (eq. 11), theta = kappa + A sin(eta s - omega t): at twice the speed
+    the phase advances twice as fast, and the offset kappa adds to every in-plane joint."""
+    st = SteeredController(build("serpenoid"))
+    for name in ("omega", "kappa"):  # no slew: the targets at once
+        st.steering.limits[name] = type(st.steering.limits[name])(-3, 3, 1e6)
+    st.reset()
+    st.command({"omega": 2.0, "kappa": 0.1})
+    for _ in range(100):
+        theta = st.step(np.zeros(18), 0.01)
+    assert st.steering.tau(st.t) == pytest.approx(100 * 0.01 * 2.0)  # from the next step on
+    inner = build("serpenoid")
+    inner.reset()
+    expected = inner.shape.theta(inner.shape.nominal(0.0)[0], st.steering.tau(st.t))
+    in_plane = np.arange(0, 18, 2)
+    expected[in_plane] += 0.1
+    np.testing.assert_allclose(theta, expected, atol=1e-12)
+    assert np.all(theta[1::2] == 0)  # the out-of-plane joints stay straight
+
+
+def test_a_command_is_taken_whole_or_refused_whole():
+    st = SteeredController(build("three-windows"))
+    before = dict(st.steering.targets)
+    for bad in ({"kappa": 0.2, "omega": 99}, {"kappa": 0.2, "wings": 1}, {"kappa": "left"},
+                {"kappa": float("nan")}, {}, ["kappa"]):
+        with pytest.raises(ValueError):
+            st.command(bad)
+        assert st.steering.targets == before
+    assert "eta" not in st.steering.values  # travelling windows: eta cannot change running
+    with pytest.raises(ValueError, match="no steerable 'eta'"):
+        st.command({"eta": 2.0})
+    assert st.command({"kappa": 0.2, "omega": -1.0}) == {"kappa": 0.2, "omega": -1.0}
+
+
+def test_slewing_keeps_every_setpoint_step_within_the_loops_limit():
+    st = SteeredController(build("three-windows"))
+    theta = [st.reset()]
+    for k in range(1500):
+        if k == 100:
+            st.command({"kappa": 0.4, "omega": -3.0, "amplitude": 1.5})
+        if k == 900:
+            st.command({"kappa": -0.4, "omega": 3.0, "amplitude": 0.0})
+        theta.append(st.step(np.zeros(18), 0.01))
+    step = np.abs(np.diff(theta, axis=0)).max()
+    assert step < 6.0 * 0.01  # the modules' speed_limit (6 rad/s) over one 100 Hz cycle
+    # without slewing, the same commands jump: the limit is the slew, not luck
+    st2 = SteeredController(build("three-windows"))
+    theta2 = [st2.reset()]
+    for name in st2.steering.limits:
+        st2.steering.limits[name] = type(st2.steering.limits[name])(
+            st2.steering.limits[name].low, st2.steering.limits[name].high, 1e6)
+    st2.command({"kappa": 0.4, "omega": -3.0, "amplitude": 1.5})
+    theta2.append(st2.step(np.zeros(18), 0.01))
+    assert np.abs(np.diff(theta2, axis=0)).max() > 0.3
+
+
+# ---------------------------------------------------------------------- through the socket
+def _steered_run(tmp_path, name: str, commands: list[dict], world: str = "pegs:7",
+                 duration: float = 20.0, controller: str = "nine-windows"
+                 ) -> tuple[dict, Path, list]:
+    """A lockstep daemon run with a command socket; `commands` sent as soon as it listens.
+    Returns the summary, the log and the replies."""
+    from tools.daemon.session import Session, run_session
+    sock, log = tmp_path / f"{name}.sock", tmp_path / f"{name}.mcap"
+    s = Session(build(controller), sim=world, duration=duration, log=str(log),
+                command_socket=str(sock))
+    out = {}
+    thread = threading.Thread(target=lambda: out.update(run_session(s)))
+    thread.start()
+    replies = []
+    try:
+        end = time.time() + 30
+        while not sock.exists() and time.time() < end:
+            time.sleep(0.01)
+        assert stat.S_IMODE(os.stat(sock).st_mode) == 0o600  # this user only
+        with SteerClient(str(sock)) as client:
+            for c in commands:
+                try:
+                    replies.append(client.set(**c))
+                except SteerRefused as exc:
+                    replies.append(str(exc))
+    finally:
+        thread.join(120)
+    assert out["exit"] == 0, out["reason"]
+    assert not sock.exists()  # removed at the end
+    return out, log, replies
+
+
+def _heading(log: Path) -> float:
+    """The direction of the centre of mass's net displacement over the control (rad, from +x,
+    counter-clockwise positive): the straight gait travels along +x, head first."""
+    d = _displacement(log)
+    return float(np.arctan2(d[1], d[0]))
+
+
+def _displacement(log: Path) -> np.ndarray:
+    com = np.array([m["com"] for _, _, m in read_messages(log, {"/world"})
+                    if m.get("phase") == "run"])
+    return com[-1] - com[0]
+
+
+def _turning_of_a_bent_body(kappa: float) -> float:
+    """Which way a body bent by kappa on every in-plane joint curves, traversed head first
+    (the way it travels): the planar world posed at those angles, its modules' turning."""
+    from sim.planar import PegArray
+    from sim.planar.world import PlanarWorld
+    world = PlanarWorld(PegArray(np.zeros((0, 2)), 0.01, "none"))
+    world.pose(np.full(9, kappa))
+    m = world.module_positions()[::-1]  # tail to head: the way the body moves along itself
+    d = np.diff(m, axis=0)
+    return float(np.sum(d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]))
+
+
+@pytest.mark.slow
+def test_kappa_turns_the_heading_its_way_and_omega_below_zero_reverses(tmp_path):
+    straight, log0, _ = _steered_run(tmp_path, "straight", [])
+    left, log_p, r1 = _steered_run(tmp_path, "plus", [{"kappa": 0.3}])
+    right, log_m, _ = _steered_run(tmp_path, "minus", [{"kappa": -0.3}])
+    back, log_b, _ = _steered_run(tmp_path, "back", [{"omega": -1.0}])
+    assert r1[0]["targets"] == {"kappa": 0.3}
+    assert straight["progress_m"] > 0.2  # the straight gait gets through this board
+    turns = {k: _heading(log) for k, log in (("0", log0), ("+", log_p), ("-", log_m))}
+    assert abs(turns["0"]) < 0.2  # straight on
+    expected = np.sign(_turning_of_a_bent_body(0.3))  # kappa > 0 bends it clockwise
+    assert np.sign(turns["+"] - turns["0"]) == expected
+    assert np.sign(turns["-"] - turns["0"]) == -expected
+    assert abs(turns["+"] - turns["0"]) > 0.5 and abs(turns["-"] - turns["0"]) > 0.5
+    # the wave runs tail to head: the snake goes the other way along its body
+    d0, db = _displacement(log0), _displacement(log_b)
+    assert d0 @ db < 0 and np.linalg.norm(db) > 0.05
+    for log in (log_p, log_m, log_b):  # continuous: the controller never asked for a jump
+        assert sum(m["limited"] for _, _, m in read_messages(log, {"/loop"})) == 0
+        commands = [m for _, _, m in read_messages(log, {"/command"})]
+        assert len(commands) == 1 and commands[0]["accepted"]
+
+
+def test_a_refused_command_changes_nothing_and_is_logged(tmp_path):
+    plain, log0, _ = _steered_run(tmp_path, "plain", [], duration=3.0)
+    refused, log_r, replies = _steered_run(tmp_path, "refused",
+                                           [{"kappa": 0.1, "omega": 50.0}, {"wings": 1.0}],
+                                           duration=3.0)
+    assert "outside" in replies[0] and "no steerable 'wings'" in replies[1]
+    a = [m["setpoint"] for _, _, m in read_messages(log0, {"/joints"})]
+    b = [m["setpoint"] for _, _, m in read_messages(log_r, {"/joints"})]
+    assert a == b
+    commands = [m for _, _, m in read_messages(log_r, {"/command"})]
+    assert [c["accepted"] for c in commands] == [False, False]
+
+
+def test_a_second_daemon_on_the_same_socket_is_refused(tmp_path):
+    sock = tmp_path / "busy.sock"
+    first = subprocess.Popen([sys.executable, "-m", "tools.cli", "control", "--sim", "free",
+                              "--realtime", "--duration", "20", "--command-socket", str(sock),
+                              "--max-overrun-fraction", "1"], cwd=ROOT,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.time() + 30
+        while not sock.exists() and time.time() < end:
+            time.sleep(0.05)
+        second = subprocess.run([sys.executable, "-m", "tools.cli", "control", "--sim", "free",
+                                 "--duration", "1", "--command-socket", str(sock)], cwd=ROOT,
+                                capture_output=True, text=True, timeout=60)
+        assert second.returncode == 3
+        assert f"another daemon serves commands on {sock}" in second.stderr
+        with SteerClient(str(sock)) as client:  # the first one still answers
+            assert client.get()["ok"]
+    finally:
+        first.terminate()
+        first.communicate(timeout=30)
+    assert not sock.exists()
+
+
+def test_a_foxglove_panel_steers_through_the_live_view(tmp_path):
+    """A client publishing JSON on /steer (what Foxglove's Publish panel sends) reaches the
+    daemon's command socket: the command shows on /command, taken."""
+    from foxglove_client import LiveClient
+    import re
+    sock, log = tmp_path / "live.sock", tmp_path / "live.mcap"
+    proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "control", "--sim", "free",
+                             "--realtime", "--duration", "4", "--live", "0",
+                             "--command-socket", str(sock), "--log", str(log),
+                             "--max-overrun-fraction", "1"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = None
+        while url is None:
+            line = proc.stderr.readline()
+            assert line, proc.communicate()
+            found = re.search(r"ws://[\d.]+:\d+", line)
+            url = found.group(0) if found else None
+        client = LiveClient(url)
+        client.wait_for_topics({"/command"})
+        assert "clientPublish" in client.server_info["capabilities"]
+        client.publish("/steer", {"kappa": 0.2})
+        client.publish("/steer", {"kappa": 5.0}, channel_id=2)
+        time.sleep(1.0)
+        client.close()
+    finally:
+        out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, out + err
+    commands = [m for _, _, m in read_messages(log, {"/command"})]
+    assert [(c["params"], c["accepted"]) for c in commands] == [
+        ({"kappa": 0.2}, True), ({"kappa": 5.0}, False)]

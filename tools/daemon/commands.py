@@ -1,0 +1,185 @@
+"""The daemon's command channel (`sea control --command-socket PATH`): a Unix domain socket,
+owner-only (mode 0600), speaking newline-delimited JSON, one reply per request.
+
+Requests (docs/daemon.md, "Steering"):
+- `{"op": "set", "params": {"kappa": 0.3, "omega": 0.8}}`: new targets for the gait's
+  steerable parameters (controller/steering.py). Taken whole or refused whole:
+  `{"ok": true, "targets": {...}}` or `{"ok": false, "error": "..."}`.
+- `{"op": "get"}`: `{"ok": true, "values": {...}, "targets": {...}, "limits": {...}, "t": s}`.
+- `{"op": "watch", "every": 0.1}`: a `get` reply every `every` s of wall time until the client
+  goes.
+
+A command is checked in the server's thread and handed to the control loop, which applies it at
+its next cycle (`take`), and logs it on `/command` with the run's time. A second daemon on the
+same path is refused (`CommandSocketBusy`); a socket file left by a daemon that died is
+replaced.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import socket
+import stat
+import threading
+import time
+from pathlib import Path
+
+MAX_REQUEST = 64 * 1024  # bytes of one request line
+
+
+class CommandSocketBusy(OSError):
+    """Another daemon serves commands on this path."""
+
+
+def default_socket_path() -> str:
+    """$XDG_RUNTIME_DIR/sea-control.sock (a per-user folder), else one in /tmp per user."""
+    base = os.environ.get("XDG_RUNTIME_DIR")
+    if base and os.path.isdir(base):
+        return os.path.join(base, "sea-control.sock")
+    return f"/tmp/sea-control-{os.getuid()}.sock"
+
+
+class CommandServer:
+    """Serves `steered` (a controller.steering.SteeredController) on `path`."""
+
+    def __init__(self, path: str | Path, steered):
+        self.path = str(path)
+        self.steered = steered
+        self._pending: queue.Queue = queue.Queue()  # (command, reply queue) for the loop
+        self._log: list[dict] = []  # /command records, for the loop to write
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.t = 0.0  # the run's time at the loop's last cycle
+        self._sock = self._listen()
+        self._thread = threading.Thread(target=self._serve, name="sea-commands", daemon=True)
+        self._thread.start()
+
+    def _listen(self) -> socket.socket:
+        if os.path.exists(self.path) or os.path.islink(self.path):
+            if not stat.S_ISSOCK(os.lstat(self.path).st_mode):
+                raise CommandSocketBusy(f"{self.path} exists and is not a socket: give "
+                                        "--command-socket another path")
+            probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            try:
+                probe.connect(self.path)
+            except OSError:  # nobody answers: a daemon that died left it
+                os.unlink(self.path)
+            else:
+                probe.close()
+                raise CommandSocketBusy(f"another daemon serves commands on {self.path}: stop "
+                                        "it, or give --command-socket another path")
+        sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        old = os.umask(0o177)  # the socket is created 0600: this user only
+        try:
+            sock.bind(self.path)
+        finally:
+            os.umask(old)
+        os.chmod(self.path, 0o600)
+        sock.listen(8)
+        sock.settimeout(0.2)
+        return sock
+
+    # ------------------------------------------------------------------ the loop's side
+    def take(self, t: float) -> list[dict]:
+        """Apply the commands waiting (in the loop's thread, at a cycle's start, run time t);
+        returns the /command records of this and of refused ones since the last call."""
+        self.t = t
+        while True:
+            try:
+                command, reply = self._pending.get_nowait()
+            except queue.Empty:
+                break
+            try:
+                targets = self.steered.command(command)
+            except ValueError as exc:  # checked already; a second check cannot pass it by
+                reply.put({"ok": False, "error": str(exc)})
+                self._record(command, False, str(exc))
+            else:
+                reply.put({"ok": True, "targets": targets, "t": t})
+                self._record(command, True, "")
+        with self._lock:
+            out, self._log = self._log, []
+        return out
+
+    def _record(self, command, accepted: bool, why: str) -> None:
+        with self._lock:
+            self._log.append({"params": command, "accepted": accepted, "reason": why,
+                              "values": dict(self.steered.steering.values)})
+
+    # ------------------------------------------------------------------ clients
+    def _serve(self) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = self._sock.accept()
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            threading.Thread(target=self._client, args=(conn,), daemon=True).start()
+
+    def _client(self, conn: socket.socket) -> None:
+        try:
+            with conn, conn.makefile("rwb") as f:
+                while not self._stop.is_set():
+                    line = f.readline(MAX_REQUEST + 1)
+                    if not line:
+                        return
+                    for reply in self._answer(line):
+                        f.write(json.dumps(reply).encode() + b"\n")
+                        f.flush()
+        except OSError:  # the client went (a watch ends that way)
+            return
+
+    def _answer(self, line: bytes):
+        """The replies to one request line (a generator: `watch` goes on)."""
+        if len(line) > MAX_REQUEST:
+            yield {"ok": False, "error": f"a request is one JSON line under {MAX_REQUEST} bytes"}
+            return
+        try:
+            request = json.loads(line)
+            op = request["op"]
+        except (ValueError, TypeError, KeyError):
+            yield {"ok": False, "error": 'not a request: one JSON object per line, with "op" '
+                   '("set", "get" or "watch")'}
+            return
+        if op == "get":
+            yield self.state()
+        elif op == "set":
+            yield self._set(request.get("params"))
+        elif op == "watch":
+            every = float(request.get("every", 0.1))
+            while not self._stop.is_set():
+                yield self.state()
+                time.sleep(max(0.01, every))
+        else:
+            yield {"ok": False, "error": f"unknown op {op!r}: set, get or watch"}
+
+    def _set(self, params) -> dict:
+        try:
+            command = self.steered.steering.check(params)
+        except ValueError as exc:
+            self._record(params, False, str(exc))
+            return {"ok": False, "error": str(exc)}
+        reply: queue.Queue = queue.Queue()
+        self._pending.put((command, reply))
+        try:
+            return reply.get(timeout=5.0)
+        except queue.Empty:
+            return {"ok": False, "error": "the control loop did not take the command within "
+                    "5 s (is it running?)"}
+
+    def state(self) -> dict:
+        s = self.steered.steering
+        return {"ok": True, "t": round(self.t, 4), "values": dict(s.values),
+                "targets": dict(s.targets),
+                "limits": {k: vars(v) for k, v in s.limits.items()}}
+
+    def close(self) -> None:
+        self._stop.set()
+        self._sock.close()
+        try:
+            os.unlink(self.path)
+        except FileNotFoundError:
+            pass
