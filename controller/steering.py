@@ -223,12 +223,29 @@ def limits_from_table(table: dict | None) -> dict[str, Limit]:
     return out
 
 
+@dataclass(frozen=True)
+class Adapt:
+    """A nominal shape that adapts (the paper's future work, "learning and adapting the
+    nominal shape"): A0, sigma_0's amplitude, follows the running mean of sigma_d's amplitude
+    parameters, an exponential average with time constant `tau` s, kept within [low, high]."""
+
+    tau: float = 30.0
+    low: float = 0.5
+    high: float = 1.5
+
+    def __post_init__(self) -> None:
+        if not (self.tau > 0 and np.isfinite([self.low, self.high]).all()
+                and 0 <= self.low <= self.high):
+            raise ValueError(f"adapt needs tau > 0 and 0 <= low <= high: {self}")
+
+
 class SteeredController:
     """A `ShapeController` whose shape is a `SteeredShape`: the same controller (its name,
     robot, shape state, compliance), with `command` taking a planner's targets and each `step`
-    slewing towards them first."""
+    slewing towards them first; with `adapt`, its nominal amplitude follows sigma_d."""
 
-    def __init__(self, controller, limits: dict[str, Limit] | None = None):
+    def __init__(self, controller, limits: dict[str, Limit] | None = None,
+                 adapt: Adapt | None = None):
         from .shape_controller import ShapeController
         if not isinstance(controller, ShapeController):
             raise ValueError(f"{getattr(controller, 'name', controller)!r} is not a shape "
@@ -237,7 +254,11 @@ class SteeredController:
             controller.shape = SteeredShape(controller.shape, limits)
         self.inner = controller
         self.steering: SteeredShape = controller.shape
+        if adapt is not None and "amplitude" not in self.steering.values:
+            raise ValueError(f"{controller.name}: no amplitude parameters to adapt")
+        self.adapt = adapt
         self.inner.reset()
+        self._mean = self.steering.amplitude0  # the running mean of sigma_d's amplitude
 
     def __getattr__(self, name: str):
         if name == "inner":
@@ -248,8 +269,16 @@ class SteeredController:
         return self.steering.command(command)
 
     def reset(self, t0: float = 0.0) -> np.ndarray:
+        self._mean = self.steering.amplitude0
         return self.inner.reset(t0)
 
     def step(self, tau_ext: np.ndarray, dt: float) -> np.ndarray:
         self.steering.advance(self.inner.t, dt)
-        return self.inner.step(tau_ext, dt)
+        theta = self.inner.step(tau_ext, dt)
+        if self.adapt is not None:
+            s, a = self.steering, self.adapt
+            amps = np.abs(self.inner.sigma_d[s._amp_mask])
+            self._mean += (dt / a.tau) * (float(amps.mean()) - self._mean)
+            s.values["amplitude"] = s.targets["amplitude"] = float(
+                np.clip(self._mean, a.low, a.high))
+        return theta

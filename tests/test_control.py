@@ -393,9 +393,11 @@ def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):
 def test_a_log_that_cannot_be_opened_says_why(tmp_path):
     from tools.mcaplog import McapLog
     log = McapLog(tmp_path / "missing" / "x.mcap")
-    with pytest.raises(RuntimeError, match="x.mcap failed: FileNotFoundError"):
+    # the writer process could not open it: the OS's error, with the path (exit 3 in `sea`)
+    with pytest.raises(FileNotFoundError) as caught:
         log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "y"})
         log.close()
+    assert caught.value.filename == str(tmp_path / "missing" / "x.mcap")
 
 
 def test_the_writer_process_writes_what_the_callers_thread_writes(tmp_path):

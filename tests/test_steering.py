@@ -238,3 +238,85 @@ def test_a_foxglove_panel_steers_through_the_live_view(tmp_path):
     commands = [m for _, _, m in read_messages(log, {"/command"})]
     assert [(c["params"], c["accepted"]) for c in commands] == [
         ({"kappa": 0.2}, True), ({"kappa": 5.0}, False)]
+
+
+def test_a_planner_steps_a_synchronised_run_tick_by_tick(tmp_path):
+    """--command-sync: the run waits at each tick for the planner's step, whose targets are
+    taken there; every reply is the next tick's state, with the pose."""
+    from tools.daemon.session import Session, run_session
+    sock = tmp_path / "sync.sock"
+    s = Session(build("nine-windows"), sim="pegs:7", duration=3.0, ramp=0.5,
+                log=str(tmp_path / "sync.mcap"), command_socket=str(sock), command_sync=0.5)
+    out = {}
+    runner = threading.Thread(target=lambda: out.update(run_session(s)))
+    runner.start()
+    ticks = []
+    try:
+        while not sock.exists():
+            time.sleep(0.01)
+        with SteerClient(str(sock)) as planner:
+            state = planner.step()
+            while state.get("ok"):
+                ticks.append((state["t"], len(state["pose"]["modules"])))
+                state = planner.step(kappa=0.1 * len(ticks) % 0.3)
+            assert state.get("done")
+    finally:
+        runner.join(60)
+    assert out["exit"] == 0
+    assert [round(t, 2) for t, _ in ticks] == [0.5 * k for k in range(1, 8)]  # 0.5 to 3.5 s
+    assert all(n == 18 for _, n in ticks)
+    taken = [(round(t, 2), m["params"]) for _, t, m in read_messages(tmp_path / "sync.mcap",
+                                                                      {"/command"})]
+    assert [t for t, _ in taken] == [0.5 * k for k in range(1, 8)]  # each at its own tick
+
+
+def test_the_planners_heading_and_pursuit_signs():
+    from tools.experiments.goal import heading, pursue
+    body = np.column_stack([np.linspace(0.0, -1.0, 18), np.zeros(18)])  # head at +x
+    assert heading(body) == pytest.approx(0.0)
+    assert abs(heading(body[::-1])) == pytest.approx(np.pi)  # the same axis, head the other end
+    # a goal to the left (counter-clockwise) asks for kappa < 0, which turns the snake that way
+    kappa, alpha = pursue((0.0, 0.0), body, (1.0, 1.0))
+    assert alpha == pytest.approx(np.pi / 4) and kappa < 0
+    assert pursue((0.0, 0.0), body, (1.0, -1.0))[0] > 0
+
+
+def test_an_adaptive_nominal_follows_sigma_d_within_its_bounds():
+    from controller.steering import Adapt
+    quiet = SteeredController(build("nine-windows"), adapt=Adapt(5.0, 0.6, 1.4))
+    quiet.reset()
+    for _ in range(500):  # no torque: sigma_d stays on sigma_0, so A0 stays where it was
+        quiet.step(np.zeros(18), 0.01)
+    assert quiet.steering.values["amplitude"] == pytest.approx(1.0, abs=1e-9)
+    pressed = SteeredController(build("nine-windows"), adapt=Adapt(5.0, 0.6, 1.4))
+    pressed.reset()
+    history = []
+    for _ in range(3000):  # a steady push against the bending: sigma_d's amplitudes fall
+        theta = pressed.shape.inner.theta(pressed.sigma_d, pressed.t)
+        pressed.step(-2.0 * np.sign(theta), 0.01)
+        history.append((pressed.steering.values["amplitude"],
+                        float(np.abs(pressed.sigma_d[pressed.steering._amp_mask]).mean())))
+    a0, mean_sigma = np.array(history).T
+    assert a0[-1] < 0.95 and a0.min() >= 0.6 - 1e-12  # it followed, and stayed in bounds
+    assert np.all(np.diff(a0[:200]) <= 1e-12)  # slowly, towards sigma_d (which is below)
+    assert mean_sigma[100] < a0[100]
+
+
+def test_the_goal_and_adapt_experiments_run_short(tmp_path, capsys):
+    """CI's short variant of `sea experiment goal` and `adapt` (docs/experiments.md has the
+    full runs): every condition runs and reports."""
+    import json as _json
+    from tools.cli import main
+    assert main(["experiment", "goal", "--trials", "1", "--time", "8", "--out", str(tmp_path),
+                 "--no-progress", "--json"]) == 0
+    goal = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(goal["table"]) == {"open-loop-heading", "steered-open-loop",
+                                  "steered-nine-windows"}
+    steered = [r for r in goal["trials"] if r["condition"] != "open-loop-heading"]
+    assert all(r["path_length_m"] > 0 for r in goal["trials"])
+    logs = [Path(r["log"]) for r in steered]
+    assert all(any(True for _ in read_messages(p, {"/command"})) for p in logs)
+    assert main(["experiment", "adapt", "--trials", "1", "--time", "9", "--out", str(tmp_path),
+                 "--no-progress", "--json"]) == 0
+    adapt = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert len(adapt["comparisons"]) == 2 and len(adapt["trials"]) == 4

@@ -58,6 +58,14 @@ class SteerClient:
             raise SteerRefused(reply.get("error", "refused"))
         return reply
 
+    def step(self, **params: float) -> dict:
+        """With a daemon started with --command-sync: give targets (or none) at the tick where
+        the run waits, and get the state (pose included) at the next one."""
+        reply = self.request({"op": "step", "params": params})
+        if not reply.get("ok") and not reply.get("done"):
+            raise SteerRefused(reply.get("error", "refused"))
+        return reply
+
     def get(self) -> dict:
         return self.request({"op": "get"})
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shlex
 import signal
 import sys
 import threading
@@ -101,6 +102,9 @@ def options() -> argparse.ArgumentParser:
                         "decoded (Foxglove's Raw Messages and Plot panels show them; about 30 "
                         "messages a cycle)")
     live.add_options(p)
+    p.add_argument("--command-sync", type=float, default=None, metavar="PERIOD",
+                   help="with --command-socket: wait every PERIOD s of the run's clock for a "
+                        "planner's `step` (lockstep planning; docs/daemon.md, \"Steering\")")
     p.add_argument("--command-socket", nargs="?", const=default_socket_path(), default=None,
                    metavar="PATH",
                    help="take steering commands (kappa, omega, amplitude, eta; the hexapod's "
@@ -202,7 +206,10 @@ def run(args: argparse.Namespace) -> int:
                                                  controller.n_joints, watchdog),
                       log=args.log, can_log=not args.no_can_log, live=live.address(args),
                       can_frames=args.can_frames, command_socket=args.command_socket,
-                      steering=steering)
+                      command_sync=args.command_sync, steering=steering)
+    if args.command_socket:
+        print(f"sea control: steering commands on {args.command_socket} (sea steer --socket "
+              f"{shlex.quote(args.command_socket)} kappa=0.2)", file=sys.stderr, flush=True)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -85,8 +85,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 # the physics each experiment runs on (the [sim] extra); every one draws with matplotlib
 ENGINES = {"fig6": ("mujoco",), "fig7": ("mujoco",), "fig9": ("mujoco",)}
 
-ONLY = {"trials": ("fig10", "fig7", "sweep"), "seed": ("fig10", "fig7", "sweep"),
-        "time": ("fig10", "fig9", "fig6", "fig7", "sweep"),
+ONLY = {"trials": ("fig10", "fig7", "sweep", "goal", "adapt"),
+        "seed": ("fig10", "fig7", "sweep", "goal", "adapt"),
+        "time": ("fig10", "fig9", "fig6", "fig7", "sweep", "goal", "adapt"),
         "controllers": ("fig10", "sweep"), "floor_friction": ("fig2", "fig5"),
         "cycles": ("calibrate",), "write": ("calibrate",), "grid": ("sweep",),
         "axis": ("sweep",), "keep_logs": ("sweep", "tune"), "folder": ("report",),
@@ -168,6 +169,21 @@ def _print(report: dict) -> None:
                   f"{_number(row['cycles_per_m_median'])}")
         for r in report["comparisons"]:
             print(f"  {r['pair']}: {r['progress_difference_m']:+.3f} m, p = {r['p_two_sided']:.3f}")
+    if name == "goal":
+        for c, row in report["table"].items():
+            t = row["time_to_goal_median_s"]
+            to = row["path_to_goal_median_m"]
+            print(f"  {c:21s} reached {row['reached']}/{row['boards']}, time to goal median "
+                  f"{'-' if t is None else f'{t:.1f} s'}, path to it median "
+                  f"{'-' if to is None else f'{to:.2f} m'}, closest median "
+                  f"{row['closest_median_m']:.2f} m")
+    if name == "adapt":
+        for c, row in report["table"].items():
+            print(f"  {c:20s} progress {100 * row['progress_per_cycle_mean']:+6.2f} +- "
+                  f"{100 * row['progress_per_cycle_sd']:5.2f} cm/cycle")
+        for r in report["comparisons"]:
+            print(f"  {r['pair']}: {100 * r['mean_difference']:+.2f} cm/cycle, {r['wins']}/"
+                  f"{r['pairs']} boards, p = {r['p_two_sided']:.3f}")
     if name == "fig9":
         for k, v in report["settled_roll_deg"].items():
             print(f"  {k:8s} settled roll {v:.2f} degrees")

@@ -8,6 +8,11 @@ Requests (docs/daemon.md, "Steering"):
 - `{"op": "get"}`: `{"ok": true, "values": {...}, "targets": {...}, "limits": {...}, "t": s}`.
 - `{"op": "watch", "every": 0.1}`: a `get` reply every `every` s of wall time until the client
   goes.
+- `{"op": "step", "params": {...}}`, with `--command-sync PERIOD`: the run waits at every PERIOD
+  s of its clock (a tick) for a planner. A step gives the targets (optional) at the tick where
+  the run waits and releases it; the reply is the state at the next tick, with the robot's
+  `pose` (the simulator's truth standing in for localisation: `com`, `modules`). So a planner
+  runs in lockstep with a lockstep simulation, deterministically.
 
 A command is checked in the server's thread and handed to the control loop, which applies it at
 its next cycle (`take`), and logs it on `/command` with the run's time. A second daemon on the
@@ -27,6 +32,7 @@ import time
 from pathlib import Path
 
 MAX_REQUEST = 64 * 1024  # bytes of one request line
+SYNC_WAIT = 60.0  # s a synchronised run waits at a tick for its planner
 
 
 class CommandSocketBusy(OSError):
@@ -44,9 +50,18 @@ def default_socket_path() -> str:
 class CommandServer:
     """Serves `steered` (a controller.steering.SteeredController) on `path`."""
 
-    def __init__(self, path: str | Path, steered):
+    def __init__(self, path: str | Path, steered, sync: float | None = None, pose=None):
         self.path = str(path)
         self.steered = steered
+        if sync is not None and not sync > 0:
+            raise ValueError(f"the sync period must be positive, not {sync!r}")
+        self.sync = sync  # s of run time between the pauses where a planner steps the run
+        self.pose = pose  # () -> the robot's pose for the replies (the simulator's truth)
+        self._tick = threading.Condition()
+        self._ticks = 0  # pauses reached so far
+        self._paused = False
+        self._next_tick = 0.0
+        self._done = False
         self._pending: queue.Queue = queue.Queue()  # (command, reply queue) for the loop
         self._log: list[dict] = []  # /command records, for the loop to write
         self._lock = threading.Lock()
@@ -84,8 +99,34 @@ class CommandServer:
     # ------------------------------------------------------------------ the loop's side
     def take(self, t: float) -> list[dict]:
         """Apply the commands waiting (in the loop's thread, at a cycle's start, run time t);
-        returns the /command records of this and of refused ones since the last call."""
+        returns the /command records of this and of refused ones since the last call. With
+        `sync`, the run waits here at every tick for a planner's `step`."""
         self.t = t
+        self._apply()
+        if self.sync is not None and t + 1e-9 >= self._next_tick:
+            self._pause()
+            self._apply()  # what the step brought
+            self._next_tick += self.sync * max(1, round((t - self._next_tick) / self.sync) + 1)
+        with self._lock:
+            out, self._log = self._log, []
+        return out
+
+    def _pause(self) -> None:
+        """Wait, at a tick, until a planner's `step` releases the run (SYNC_WAIT s at most:
+        then the run goes on unsynchronised, as a robot whose planner went silent would)."""
+        with self._tick:
+            self._paused = True
+            self._ticks += 1
+            self._tick.notify_all()
+            released = self._tick.wait_for(lambda: not self._paused, SYNC_WAIT)
+            if not released:
+                self._paused = False
+                self.sync = None
+                self._record({"op": "step"}, False, f"no planner stepped the run within "
+                             f"{SYNC_WAIT:g} s: it goes on without one")
+
+    def _apply(self) -> None:
+        t = self.t
         while True:
             try:
                 command, reply = self._pending.get_nowait()
@@ -99,9 +140,6 @@ class CommandServer:
             else:
                 reply.put({"ok": True, "targets": targets, "t": t})
                 self._record(command, True, "")
-        with self._lock:
-            out, self._log = self._log, []
-        return out
 
     def _record(self, command, accepted: bool, why: str) -> None:
         with self._lock:
@@ -148,6 +186,8 @@ class CommandServer:
             yield self.state()
         elif op == "set":
             yield self._set(request.get("params"))
+        elif op == "step":
+            yield self._step(request.get("params"))
         elif op == "watch":
             every = float(request.get("every", 0.1))
             while not self._stop.is_set():
@@ -155,6 +195,34 @@ class CommandServer:
                 time.sleep(max(0.01, every))
         else:
             yield {"ok": False, "error": f"unknown op {op!r}: set, get or watch"}
+
+    def _step(self, params) -> dict:
+        """A planner's step (with `sync`): its targets taken at the tick where the run waits,
+        then the run released to the next tick; the reply is the state there."""
+        if self.sync is None:
+            return {"ok": False, "error": "this daemon does not wait for a planner: start it "
+                    "with --command-sync PERIOD"}
+        command = None
+        if params:
+            try:
+                command = self.steered.steering.check(params)
+            except ValueError as exc:
+                self._record(params, False, str(exc))
+                return {"ok": False, "error": str(exc)}
+        with self._tick:
+            if not self._tick.wait_for(lambda: self._paused or self._done, SYNC_WAIT):
+                return {"ok": False, "error": f"the run reached no tick within {SYNC_WAIT:g} s"}
+            if self._done:
+                return {"ok": False, "error": "the run has ended", "done": True}
+            if command is not None:
+                self._pending.put((command, queue.Queue()))
+            reached = self._ticks
+            self._paused = False
+            self._tick.notify_all()
+            self._tick.wait_for(lambda: self._ticks > reached or self._done, SYNC_WAIT)
+            if self._done:
+                return {"ok": False, "error": "the run has ended", "done": True}
+            return self.state()
 
     def _set(self, params) -> dict:
         try:
@@ -172,11 +240,22 @@ class CommandServer:
 
     def state(self) -> dict:
         s = self.steered.steering
-        return {"ok": True, "t": round(self.t, 4), "values": dict(s.values),
-                "targets": dict(s.targets),
-                "limits": {k: vars(v) for k, v in s.limits.items()}}
+        out = {"ok": True, "t": round(self.t, 4), "values": dict(s.values),
+               "targets": dict(s.targets),
+               "limits": {k: vars(v) for k, v in s.limits.items()}}
+        if self.pose is not None and self._paused:
+            out["pose"] = self.pose()  # read while the loop waits at a tick
+        return out
+
+    def finish(self) -> None:
+        """The run's control is over: a planner waiting for a tick is told so."""
+        with self._tick:
+            self._done = True
+            self._paused = False
+            self._tick.notify_all()
 
     def close(self) -> None:
+        self.finish()
         self._stop.set()
         self._sock.close()
         try:

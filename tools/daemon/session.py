@@ -65,6 +65,7 @@ class Session:
     live: tuple[str, int] | None = None  # serve the log's channels live (host, port)
     can_frames: bool = False  # each raw frame also on /can/frame, decoded
     command_socket: str | None = None  # steering commands on this Unix socket
+    command_sync: float | None = None  # s: the run waits for a planner's step at each tick
     steering: dict | None = None  # the steering limits (controller.steering.Limit by name)
 
     def __post_init__(self) -> None:
@@ -108,7 +109,7 @@ def run_session(s: Session, stop: threading.Event | None = None,
     end = Ending(backend, hooks.until, stop)
     log = capture = commands = None
     try:  # the bus is open first: one that will not open leaves no log behind
-        commands = _open_commands(s)
+        commands = _open_commands(s, backend)
         log = _open_log(s, backend, hooks)
         if log and s.can_log:
             capture = _Capture(log, bus, sim, s.bus)
@@ -125,15 +126,19 @@ def run_session(s: Session, stop: threading.Event | None = None,
             log.close()
 
 
-def _open_commands(s: Session) -> CommandServer | None:
-    """The command channel, steering the session's controller (which it wraps), if asked."""
+def _open_commands(s: Session, backend) -> CommandServer | None:
+    """The command channel, steering the session's controller (which it wraps), if asked;
+    with `command_sync`, a planner steps the run, and sees the simulated robot's pose."""
     if not s.command_socket:
+        if s.command_sync is not None:
+            raise ValueError("--command-sync needs --command-socket")
         return None
     steered = SteeredController(s.controller, s.steering)
-    server = CommandServer(s.command_socket, steered)
+    pose = None if backend is None else (lambda: {
+        "com": backend.centre_of_mass().tolist(),
+        "modules": backend.module_positions().tolist()})
+    server = CommandServer(s.command_socket, steered, sync=s.command_sync, pose=pose)
     s.controller = steered
-    print(f"sea: steering commands on {s.command_socket} (sea steer --socket "
-          f"{shlex.quote(s.command_socket)} kappa=0.2)", file=sys.stderr, flush=True)
     return server
 
 
@@ -226,6 +231,8 @@ def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:
             result = loop.run(stop)
         finally:
             ticker.finish()
+            if commands is not None:
+                commands.finish()
         wall = time.perf_counter() - t_wall
         counters = group.counters()
     finally:

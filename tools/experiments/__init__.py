@@ -7,7 +7,9 @@ worker process) and `report(trials, results, opts) -> dict` (tables, figures, ch
 - fig10: the six controllers on randomized peg arrays (section VI);
 - calibrate: the friction offset F_offset that fig10 uses (section VI's procedure);
 - fig6, fig7: torsional compliance on a rock and over rock piles (section IV-C, MuJoCo);
-- fig9: the hexapod levelling itself on a rising platform (section V, MuJoCo).
+- fig9: the hexapod levelling itself on a rising platform (section V, MuJoCo);
+- goal: a planner steering the snake to a goal through the daemon's command channel;
+- adapt: a nominal shape that adapts against the same controller without it (fig10's boards).
 """
 
-EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate", "fig6", "fig7", "fig9")
+EXPERIMENTS = ("fig2", "fig5", "fig10", "calibrate", "fig6", "fig7", "fig9", "goal", "adapt")

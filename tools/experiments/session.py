@@ -16,10 +16,12 @@ from tools.mcaplog import read_messages
 def daemon_run(controller: str, constants: dict, world: str, duration: float, log: Path, *,
                robot: str = "snake18", ramp: float = 1.0, pushes=(), until=None,
                can_log: bool = False, metadata: dict | None = None,
-               world_options: dict | None = None) -> dict:
+               world_options: dict | None = None, wrap=None) -> dict:
     """The daemon's summary of one lockstep run at 100 Hz. Raw CAN frames are left out of the
     log unless asked for (they are a third of its size and add nothing to the figures)."""
     ctl = build(controller, constants)
+    if wrap is not None:  # e.g. the adaptive nominal (controller.steering.SteeredController)
+        ctl = wrap(ctl)
     log.parent.mkdir(parents=True, exist_ok=True)
     sim = Embedded(world, pushes=list(pushes), options=world_options or {})
     session = Session(ctl, robot=robot, sim=sim, duration=duration, ramp=ramp, log=str(log),
