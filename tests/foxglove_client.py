@@ -21,7 +21,8 @@ CLIENT_MESSAGE_DATA = 0x01  # opcode of a client's binary message-data frame
 
 class LiveClient:
     def __init__(self, url: str, timeout: float = 10.0):
-        self._connection = connect(url, subprotocols=SUBPROTOCOLS, open_timeout=timeout)
+        self._connection = connect(url, subprotocols=SUBPROTOCOLS, open_timeout=timeout,
+                                   close_timeout=2)
         self.ws = self._connection.__enter__()
         self.channels: dict[int, dict] = {}  # channel id: the advertised channel
         self.server_info: dict | None = None

@@ -320,3 +320,45 @@ def test_the_goal_and_adapt_experiments_run_short(tmp_path, capsys):
                  "--no-progress", "--json"]) == 0
     adapt = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert len(adapt["comparisons"]) == 2 and len(adapt["trials"]) == 4
+
+
+def test_the_hexapods_height_and_roll_are_steered_set_points():
+    st = SteeredController(build("hexapod-level"))
+    st.reset()
+    assert set(st.steering.values) == {"height", "roll"}
+    st.command({"height": 0.7, "roll": -0.1})
+    sigma0 = []
+    for _ in range(200):
+        st.step(np.zeros(12), 0.01)
+        sigma0.append(st.sigma_0)
+    sigma0 = np.array(sigma0)
+    rate = st.steering.limits["height"].rate
+    assert np.abs(np.diff(sigma0[:, 0])).max() <= rate * 0.01 + 1e-12  # slewed
+    np.testing.assert_allclose(sigma0[-1], [0.7, -0.1])
+
+
+def test_a_toml_steering_table_sets_the_limits(tmp_path):
+    from tools.cli.control import load_controller
+    path = tmp_path / "steer.toml"
+    path.write_text('controller = "nine-windows"\n[steering]\nkappa = {low = -0.1, high = 0.2, '
+                    'rate = 0.05}\n')
+    ctl, registers, limits = load_controller(str(path), "snake18")
+    st = SteeredController(ctl, limits)
+    assert vars(st.steering.limits["kappa"]) == {"low": -0.1, "high": 0.2, "rate": 0.05}
+    with pytest.raises(ValueError, match=r"outside \[-0.1, 0.2\]"):
+        st.command({"kappa": 0.3})
+    bad = tmp_path / "bad.toml"
+    bad.write_text('controller = "nine-windows"\n[steering]\nwings = {rate = 1}\n')
+    with pytest.raises(ValueError, match="not a steerable parameter"):
+        load_controller(str(bad), "snake18")
+
+
+def test_a_command_leaves_the_compliant_state_as_it_was():
+    st = SteeredController(build("nine-windows"))
+    st.reset()
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        st.step(rng.normal(0, 0.5, 18), 0.01)
+    e, v = st.dynamics.e.copy(), st.dynamics.v.copy()
+    st.command({"kappa": 0.3, "omega": -1.0, "amplitude": 0.8})
+    assert np.array_equal(st.dynamics.e, e) and np.array_equal(st.dynamics.v, v)

@@ -34,7 +34,7 @@ from foxglove.channels import (FrameTransformsChannel, LogChannel, PoseInFrameCh
                                SceneUpdateChannel)
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import Log, LogLevel
-from foxglove.websocket import Capability
+from foxglove.websocket import Capability, ServerListener
 
 from .scene import SceneMessages, stamp_of
 
@@ -125,7 +125,7 @@ def frame_message(arbitration_id: int, data: bytes) -> dict:
 STEER_TOPIC = "/steer"  # a viewer publishes {"kappa": 0.3, ...} here to steer (JSON)
 
 
-class SteerFromViewer:
+class SteerFromViewer(ServerListener):
     """foxglove-sdk's server listener: a Foxglove panel (Publish, or a script) that publishes
     JSON on STEER_TOPIC steers the daemon, through its command socket like any client; the
     outcome, taken or refused, is on `/command`."""
@@ -153,13 +153,14 @@ class SteerFromViewer:
 
 
 def start_live(name: str, host: str, port: int, context: foxglove.Context,
-               command_socket: str | None = None):
+               command_socket: str | None = None, listener=None):
     """foxglove-sdk's WebSocket server for `context` (taking steering on STEER_TOPIC when the
-    daemon has a command socket); an OSError (EADDRINUSE for a port that is taken) where it
-    cannot listen."""
-    steer = {} if command_socket is None else {
-        "capabilities": [Capability.ClientPublish], "supported_encodings": ["json"],
-        "server_listener": SteerFromViewer(command_socket)}
+    daemon has a command socket; or with a `listener` of its own); an OSError (EADDRINUSE for
+    a port that is taken) where it cannot listen."""
+    steer = {} if listener is None else {"server_listener": listener}
+    if command_socket is not None:
+        steer = {"capabilities": [Capability.ClientPublish], "supported_encodings": ["json"],
+                 "server_listener": SteerFromViewer(command_socket)}
     try:
         return foxglove.start_server(name=name, host=host, port=port, context=context, **steer)
     except Exception as exc:  # foxglove's own error type, with the OS's text in it

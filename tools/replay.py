@@ -1,7 +1,9 @@
 """`sea log serve`: a run's log replayed to Foxglove's live view, as a run with `--live` serves
 it: the same channels with the file's own schemas, each message at its recorded pace (or
-`speed` times it), through foxglove-sdk's WebSocket server. A killed, unfinished log replays
-up to its last complete chunk."""
+`speed` times it), through foxglove-sdk's WebSocket server. The replay starts when a viewer
+first subscribes to a channel (so it sees the run from its start), and the server stays up
+after it until stopped, so the viewer keeps what it was shown. A killed, unfinished log
+replays up to its last complete chunk."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import time
 from pathlib import Path
 
 import foxglove
+from foxglove.websocket import ServerListener
 from mcap.records import Channel, Message, Schema
 
 from .logfile import LIVE_NAME, start_live
@@ -22,8 +25,9 @@ class Replay:
     def __init__(self, path: str | Path, host: str, port: int):
         self.path = Path(path)
         self.context = foxglove.Context()
+        self.subscribed = threading.Event()
         self.server = start_live(f"{LIVE_NAME} replay of {self.path.name}", host, port,
-                                 self.context)
+                                 self.context, listener=_FirstSubscriber(self.subscribed))
         self.channels: dict[int, foxglove.Channel] = {}
         self.sent = 0
 
@@ -37,12 +41,32 @@ class Replay:
         `on_pass(n)` after each pass, with the messages sent in it."""
         if not speed > 0:
             raise ValueError(f"speed must be positive, got {speed!r}")
+        self._advertise()
+        while not (self.subscribed.is_set() or stop.wait(0.05)):
+            pass
         while not stop.is_set():
             n = self._pass(stop, speed)
             if on_pass is not None:
                 on_pass(n)
             if not loop or n == 0:
-                return
+                break
+        stop.wait()  # the viewer keeps its connection (and what it was shown) until the end
+
+    def _advertise(self) -> None:
+        """The file's channels, before any message: what a viewer subscribes to."""
+        schemas: dict[int, Schema] = {}
+        for record in records(self.path):
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel) and record.id not in self.channels:
+                self._channel(record, schemas.get(record.schema_id))
+
+    def _channel(self, record: Channel, s: Schema | None) -> None:
+        schema = None if s is None else foxglove.Schema(name=s.name, encoding=s.encoding,
+                                                        data=s.data)
+        self.channels[record.id] = foxglove.Channel(
+            record.topic, schema=schema, message_encoding=record.message_encoding,
+            context=self.context)
 
     def _pass(self, stop: threading.Event, speed: float) -> int:
         schemas: dict[int, Schema] = {}
@@ -54,12 +78,7 @@ class Replay:
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel) and record.id not in self.channels:
-                s = schemas.get(record.schema_id)
-                schema = None if s is None else foxglove.Schema(name=s.name, encoding=s.encoding,
-                                                                data=s.data)
-                self.channels[record.id] = foxglove.Channel(
-                    record.topic, schema=schema, message_encoding=record.message_encoding,
-                    context=self.context)
+                self._channel(record, schemas.get(record.schema_id))
             elif isinstance(record, Message) and record.channel_id in self.channels:
                 if first_ns is None:
                     first_ns, wall0 = record.log_time, time.monotonic()
@@ -73,3 +92,13 @@ class Replay:
 
     def close(self) -> None:
         self.server.stop()
+
+
+class _FirstSubscriber(ServerListener):
+    """foxglove-sdk's server listener: sets `event` when a viewer subscribes to a channel."""
+
+    def __init__(self, event: threading.Event):
+        self.event = event
+
+    def on_subscribe(self, client, channel) -> None:
+        self.event.set()

@@ -102,25 +102,32 @@ def options() -> argparse.ArgumentParser:
                         "decoded (Foxglove's Raw Messages and Plot panels show them; about 30 "
                         "messages a cycle)")
     live.add_options(p)
-    p.add_argument("--command-sync", type=float, default=None, metavar="PERIOD",
-                   help="with --command-socket: wait every PERIOD s of the run's clock for a "
-                        "planner's `step` (lockstep planning; docs/daemon.md, \"Steering\")")
-    p.add_argument("--command-socket", nargs="?", const=default_socket_path(), default=None,
-                   metavar="PATH",
-                   help="take steering commands (kappa, omega, amplitude, eta; the hexapod's "
-                        "height and roll) on a Unix socket, owner-only (`sea steer`, "
-                        f"docs/daemon.md, \"Steering\"); PATH defaults to {default_socket_path()}")
+    _steering_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none unless standard error is a terminal)")
     return p
 
 
-def load_controller(spec: str | None, robot: str) -> tuple[Controller, dict[str, float]]:
-    """The controller, by name or from a TOML file, and the module registers to write: the
-    file's `[registers]` table (name = value, or a list with one value per module)."""
+def _steering_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--command-socket", nargs="?", const=default_socket_path(), default=None,
+                   metavar="PATH",
+                   help="take steering commands (kappa, omega, amplitude, eta; the hexapod's "
+                        "height and roll) on a Unix socket, owner-only (`sea steer`, "
+                        f"docs/daemon.md, \"Steering\"); PATH defaults to {default_socket_path()}")
+    p.add_argument("--command-sync", type=float, default=None, metavar="PERIOD",
+                   help="with --command-socket: wait every PERIOD s of the run's clock for a "
+                        "planner's `step` (lockstep planning; docs/daemon.md, \"Steering\")")
+
+
+def load_controller(spec: str | None, robot: str
+                    ) -> tuple[Controller, dict[str, float], dict | None]:
+    """The controller, by name or from a TOML file; the module registers to write: the file's
+    `[registers]` table (name = value, or a list with one value per module); and its steering
+    limits, the `[steering]` table (controller.steering.limits_from_table), or None."""
     name = spec or DEFAULT_CONTROLLER[robot]
     registers: dict = {}
+    steering = None
     if name.endswith(".toml"):
         try:
             text = open(name).read()
@@ -134,13 +141,13 @@ def load_controller(spec: str | None, robot: str) -> tuple[Controller, dict[str,
         if steering is not None:
             if not isinstance(steering, dict):
                 raise ValueError(f"{name}: steering must be a table ([steering])")
-            registers["#steering"] = limits_from_table(steering)  # taken out by run()
+            steering = limits_from_table(steering)
         ctl = from_table(table, name)
     else:
         ctl = build(name)
     if ctl.robot != robot:
         raise ValueError(f"controller {ctl.name!r} is for {ctl.robot}, not {robot}")
-    return ctl, registers
+    return ctl, registers, steering
 
 
 def module_registers(from_file: dict, settings: list[str], n_modules: int,
@@ -192,8 +199,7 @@ def run(args: argparse.Namespace) -> int:
                          "injects faults in simulated modules on a bus")
     from sim.faults import parse_fault
     faults = [parse_fault(text) for text in args.fault]
-    controller, file_registers = load_controller(args.controller, args.robot)
-    steering = file_registers.pop("#steering", None)
+    controller, file_registers, steering = load_controller(args.controller, args.robot)
     if args.log:
         args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
     watchdog = args.watchdog_ms if args.watchdog_ms is not None else default_watchdog_ms(args.rate)

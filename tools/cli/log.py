@@ -372,7 +372,8 @@ def cmd_render(args) -> int:
 
 
 def cmd_serve(args) -> int:
-    """Replay the log to Foxglove's live view until its end (or Ctrl-C; again with --loop)."""
+    """Replay the log to Foxglove's live view once a viewer subscribes (again and again with
+    --loop), and serve until Ctrl-C."""
     import signal
     import threading
 
@@ -387,7 +388,7 @@ def cmd_serve(args) -> int:
     url = live_url(host, replay.port)
     print(f"sea log serve: {path} on {url} ({args.speed:g}x{', looping' if args.loop else ''})"
           f"\n  open in Foxglove: {deep_link(url)}\n  (or Open connection, Foxglove WebSocket, "
-          f"{url}); Ctrl-C stops", flush=True)
+          f"{url}); the replay starts when a viewer subscribes; Ctrl-C stops", flush=True)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
