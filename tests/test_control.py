@@ -29,7 +29,7 @@ def sea(*argv: str, **kw) -> subprocess.Popen:
 
 def topics(path) -> dict[str, int]:
     out: dict[str, int] = {}
-    for topic, _, _ in read_messages(path):
+    for topic, _, _ in read_messages(path, decode=set()):  # counted, not decoded
         out[topic] = out.get(topic, 0) + 1
     return out
 
@@ -64,7 +64,7 @@ def test_the_daemon_runs_the_embedded_snake_and_logs_it(tmp_path, capsys):
     # ramp-in 0.5 s and 2 s of control, then the 0.5 s ramp-out: its last cycle at 100 Hz
     assert joints[-1][0] == pytest.approx(3.0 - 0.01)
     assert joints[0][1]["names"] == [f"module {n}" for n in range(1, 19)]
-    phases = Counter(m["phase"] for topic, _, m in read_messages(log) if topic == "/loop")
+    phases = Counter(m["phase"] for topic, _, m in read_messages(log, {"/loop"}) if topic == "/loop")
     assert phases == {"start": 1, "run": 250, "stop": 50}  # the pose read, control, ramp-out
     assert counts["/can"] > 0 and counts["/world"] > 0 and counts["/events"] == 2
     assert main(["log", "info", str(log), "--json"]) == 0
@@ -133,7 +133,7 @@ def test_registers_from_toml_and_set_reach_the_modules(tmp_path, capsys):
         log = tmp_path / "reg.mcap"
         assert main(["control", "--sim", "ideal", "--duration", "2", "--ramp", "0.5",
                      "--no-can-log", "--log", str(log), *extra]) == 0
-        return max(max(m["position"]) for t, _, m in read_messages(log) if t == "/joints")
+        return max(max(m["position"]) for t, _, m in read_messages(log, {"/joints"}) if t == "/joints")
 
     assert peak() > 0.8
     toml = tmp_path / "clamped.toml"
@@ -193,7 +193,7 @@ def test_sigterm_mid_run_finishes_the_log(tmp_path):
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, out + err
     assert "stopped" in out and is_finished(log)
-    kinds = [m["kind"] for t, _, m in read_messages(log) if t == "/events"]
+    kinds = [m["kind"] for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     assert kinds[0] == "start" and kinds[-1] == "stop"
 
 
@@ -309,7 +309,7 @@ def test_a_killed_simulator_makes_a_safe_stop(hub, tmp_path):
         sim.wait()
     out, err = ctl.communicate(timeout=60)
     assert ctl.returncode == 1, (out, err)
-    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    events = [m for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     assert any(e["kind"] == "lost" and e["level"] == "error" for e in events), events
     assert is_finished(log)
 
@@ -335,7 +335,7 @@ def test_a_tripped_module_makes_a_safe_stop(tmp_path, capsys):
     finally:
         control.ControlLoop._record = real
     assert code == 1 and "tripped" in capsys.readouterr().out
-    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    events = [m for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     assert events[-1]["kind"] == "tripped" and events[-1]["nodes"]
 
 
@@ -376,7 +376,7 @@ def test_the_log_backlog_is_bounded_and_loses_nothing(tmp_path):
         deepest = max(deepest, len(log._batch))
     log.close()
     assert deepest == BATCH - 1  # handed over at BATCH, never more kept
-    assert sum(1 for t, _, _ in read_messages(tmp_path / "b.mcap") if t == "/joints") == n
+    assert sum(1 for _ in read_messages(tmp_path / "b.mcap", {"/joints"})) == n
 
 
 def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):

@@ -64,7 +64,7 @@ def _run(fault: str, tmp_path, **kw):
     sim = Embedded("ideal", faults=[parse_fault(fault)])
     summary = run_session(Session(build("three-windows"), sim=sim, duration=3, ramp=0.5,
                                   log=str(log), can_log=False, **kw))
-    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    events = [m for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     return summary, events
 
 
@@ -76,7 +76,7 @@ def _run_on(fault: str, tmp_path, controller: str = "serpenoid", **kw):
     log = tmp_path / "f.mcap"
     summary = run_session(Session(build(controller), sim=Embedded("ideal", running=modules),
                                   duration=3, ramp=0.5, log=str(log), **kw))
-    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    events = [m for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     modules[0].shutdown()
     return summary, events, modules[1], log
 
@@ -129,7 +129,7 @@ def test_delayed_feedback_is_stale_and_not_used(tmp_path):
     assert sim.faults.delayed["FEEDBACK"] == 3
     assert summary["driver"]["stale_feedback"] == 3
     assert summary["loop"]["missing_feedback"] == 3
-    joints = [m for t, _, m in read_messages(log) if t == "/joints"]
+    joints = [m for t, _, m in read_messages(log, {"/joints"}) if t == "/joints"]
     unused = [k for k, m in enumerate(joints) if not m["fresh"][4]]
     assert len(unused) == 3 and all(not any(not f for i, f in enumerate(m["fresh"]) if i != 4)
                                     for m in joints)
@@ -176,7 +176,7 @@ def test_a_plausible_torque_spike_moves_setpoints_no_faster_than_the_speed_limit
     summary, events, _, log = _run_on("spike:3:6@1-1.3", tmp_path,
                                       controller="whole-body-admittance")
     assert summary["exit"] == 0 and summary["loop"]["implausible"] == 0
-    sp = np.array([m["setpoint"] for t, _, m in read_messages(log) if t == "/joints"])
+    sp = np.array([m["setpoint"] for t, _, m in read_messages(log, {"/joints"}) if t == "/joints"])
     assert np.abs(np.diff(sp, axis=0)).max() <= 6.0 * 0.01 + 1e-9  # speed_limit x dt
 
 

@@ -126,9 +126,9 @@ def test_a_realtime_run_that_overran_fails_and_the_log_counts_what_the_summary_d
     assert "--max-overrun-fraction" in summary["reason"]
     loop = summary["loop"]
     assert loop["overruns"] >= loop["cycles"]  # each 25 ms step skipped two 10 ms periods
-    replayed = LoopStats.replay(m for t, _, m in read_messages(log) if t == "/loop").summary()
+    replayed = LoopStats.replay(m for t, _, m in read_messages(log, {"/loop"}) if t == "/loop").summary()
     assert replayed == loop  # `sea log info` counts from the same records, the same way
-    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    events = [m for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     assert events[-1]["kind"] == "rate" and events[-1]["level"] == "error"
     lenient = run_session(Session(Slow(), sim="ideal", realtime=True, duration=0.5, ramp=0.1,
                                   max_overrun_fraction=1.0))

@@ -100,7 +100,7 @@ def test_a_daemon_run_with_overlap_logs_what_one_without_does(tmp_path):
                                       duration=3.0, log=str(log)))
         assert summary["ok"], summary
         topics = {}
-        for topic, t, msg in read_messages(log):
+        for topic, t, msg in read_messages(log, {"/joints", "/shape", "/world"}):
             if topic in ("/joints", "/shape", "/world"):
                 topics.setdefault(topic, []).append((t, msg))
         return summary, topics

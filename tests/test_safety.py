@@ -59,13 +59,13 @@ def test_the_host_clamps_setpoints_to_the_module_limits_and_their_speed(tmp_path
     summary = run_session(Session(Wild(), sim="ideal", duration=2, ramp=0.2, log=str(log),
                                   can_log=False))
     assert summary["exit"] == 0
-    rows = [m for t, _, m in read_messages(log) if t == "/joints"]
+    rows = [m for t, _, m in read_messages(log, {"/joints"}) if t == "/joints"]
     sp = np.array([m["setpoint"] for m in rows])
     assert np.abs(sp).max() <= math.pi / 2 + 1e-9  # position_min/max of the modules
     assert np.abs(np.diff(sp, axis=0)).max() <= 6.0 / 100 + 1e-9  # speed_limit x dt
     assert np.abs(sp).max() > 1.5  # it did get there: the clamp is not a freeze
     assert summary["loop"]["limited"] > 1000
-    events = [m for t, _, m in read_messages(log) if t == "/events"]
+    events = [m for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
     assert [e["kind"] for e in events].count("limited") == 1  # said once, counted always
 
 
@@ -87,7 +87,7 @@ def test_a_controller_output_that_is_not_finite_is_a_safe_stop(tmp_path):
     summary = run_session(Session(Wild(nan_at=1.0), sim="ideal", duration=3, ramp=0.2,
                                   log=str(log), can_log=False))
     assert summary["exit"] == 1 and summary["reason"].startswith("controller output not finite")
-    assert [m["kind"] for t, _, m in read_messages(log) if t == "/events"][-1] == "controller"
+    assert [m["kind"] for t, _, m in read_messages(log, {"/events"}) if t == "/events"][-1] == "controller"
 
 
 def test_an_e_stop_survives_a_host_restart_until_an_operator_clears_it(tmp_path):

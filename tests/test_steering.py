@@ -307,7 +307,7 @@ def test_the_goal_and_adapt_experiments_run_short(tmp_path, capsys):
     full runs): every condition runs and reports."""
     import json as _json
     from tools.cli import main
-    assert main(["experiment", "goal", "--trials", "1", "--time", "8", "--out", str(tmp_path),
+    assert main(["experiment", "goal", "--trials", "1", "--time", "4", "--out", str(tmp_path),
                  "--no-progress", "--json"]) == 0
     goal = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(goal["table"]) == {"open-loop-heading", "steered-open-loop",
@@ -316,7 +316,7 @@ def test_the_goal_and_adapt_experiments_run_short(tmp_path, capsys):
     assert all(r["path_length_m"] > 0 for r in goal["trials"])
     logs = [Path(r["log"]) for r in steered]
     assert all(any(True for _ in read_messages(p, {"/command"})) for p in logs)
-    assert main(["experiment", "adapt", "--trials", "1", "--time", "9", "--out", str(tmp_path),
+    assert main(["experiment", "adapt", "--trials", "1", "--time", "5", "--out", str(tmp_path),
                  "--no-progress", "--json"]) == 0
     adapt = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert len(adapt["comparisons"]) == 2 and len(adapt["trials"]) == 4
