@@ -89,6 +89,8 @@ class SteeredShape(ShapeFunction):
         self.limits = {k: (limits or {}).get(k, DEFAULT_LIMITS[k]) for k in self.values}
         self.targets = dict(self.values)
         self._tau, self._t = 0.0, 0.0  # the gait clock, and the time it was read at
+        win = getattr(core, "windows", None)
+        self._win_nominal0 = None if win is None else win.nominal_values.copy()
 
     # ------------------------------------------------------------------ commands
     def check(self, command: dict) -> dict[str, float]:
@@ -139,8 +141,6 @@ class SteeredShape(ShapeFunction):
         win = getattr(core, "windows", None)
         if win is None or "amplitude" not in self.values:
             return
-        if not hasattr(self, "_win_nominal0"):
-            self._win_nominal0 = win.nominal_values.copy()
         new = self._win_nominal0.copy()
         new[0] *= self._scale()[self._amp_mask][0]  # row 0: the amplitudes (A, then phi)
         old = win.nominal_values

@@ -77,9 +77,6 @@ SCHEMAS = {
         "modules": {"type": "array", "items": _ARRAY}, "com": _ARRAY,
         "phase": {"type": "string", "description": "run (control) or stop (ramp-out)"}}},
 }
-# Foxglove's own schemas (protobuf), by topic
-WELL_KNOWN = {"/scene": "foxglove.SceneUpdate", "/tf": "foxglove.FrameTransforms",
-              "/com": "foxglove.PoseInFrame", "/log": "foxglove.Log"}
 LEVELS = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLevel.Warning,
           "error": LogLevel.Error, "fatal": LogLevel.Fatal}
 
@@ -157,12 +154,13 @@ def start_live(name: str, host: str, port: int, context: foxglove.Context,
     """foxglove-sdk's WebSocket server for `context` (taking steering on STEER_TOPIC when the
     daemon has a command socket; or with a `listener` of its own); an OSError (EADDRINUSE for
     a port that is taken) where it cannot listen."""
-    steer = {} if listener is None else {"server_listener": listener}
+    options = {}
     if command_socket is not None:
-        steer = {"capabilities": [Capability.ClientPublish], "supported_encodings": ["json"],
-                 "server_listener": SteerFromViewer(command_socket)}
+        options = {"capabilities": [Capability.ClientPublish], "supported_encodings": ["json"]}
+        listener = SteerFromViewer(command_socket)
     try:
-        return foxglove.start_server(name=name, host=host, port=port, context=context, **steer)
+        return foxglove.start_server(name=name, host=host, port=port, context=context,
+                                     server_listener=listener, **options)
     except Exception as exc:  # foxglove's own error type, with the OS's text in it
         text = str(exc)
         code = errno.EADDRINUSE if "in use" in text else errno.EADDRNOTAVAIL
@@ -177,6 +175,12 @@ def live_url(host: str, port: int) -> str:
 def deep_link(url: str) -> str:
     """Foxglove's link that opens a live connection in its app (its "shareable links")."""
     return f"https://app.foxglove.dev/~/view?ds=foxglove-websocket&ds.url={url}&openIn=desktop"
+
+
+def live_banner(host: str, port: int) -> str:
+    """What a command prints when its live view listens: the address and the link."""
+    url = live_url(host, port)
+    return f"live view on {url}; open in Foxglove: {deep_link(url)}"
 
 
 def time_metadata(start_ns: int) -> dict[str, str]:

@@ -25,7 +25,6 @@ class SimFeed:
     def __init__(self, log, backend, names: list[str]):
         self.log, self.backend, self.names = log, backend, names
         self._next = 0.0
-        self._k = np.asarray(getattr(backend, "k", 1.0), dtype=float)  # N m/rad, per module
 
     def __call__(self) -> None:
         b = self.backend
@@ -37,5 +36,6 @@ class SimFeed:
         deflection = np.asarray(s.motor_angle) - np.asarray(s.output_angle)
         self.log.write("/joints", t, {"names": self.names, "position": s.output_angle.tolist(),
                                       "deflection": deflection.tolist(),
-                                      "torque": (self._k * deflection).tolist(), "phase": "run"})
+                                      "torque": b.motors.torque(s.output_angle).tolist(),
+                                      "phase": "run"})
         self.log.write("/world", t, world_message(b))

@@ -353,11 +353,11 @@ def cmd_render(args) -> int:
     if not updates:
         raise ValueError(f"{args.file}: no /scene messages (a log of a simulated world has "
                          "them since version 0.17; a robot's log has no world to draw)")
-    planar = read_metadata(path).get("scene", {}).get("planar") == "true"
+    meta = read_metadata(path)
+    planar = meta.get("scene", {}).get("planar") == "true"
     view = args.view or ("top" if planar else "3d")
     shots = scene_render.shots(updates)
-    run = read_metadata(path).get("run", {})
-    title = f"{run.get('controller', '')}, " if run.get("controller") else ""
+    title = f"{meta['run']['controller']}, " if meta.get("run", {}).get("controller") else ""
     if not args.output.endswith(".gif"):
         scene_render.strip(args.output, shots, view, title)
         print(f"sea log render: wrote {args.output}", flush=True)

@@ -18,7 +18,7 @@ from sim.robots import ROBOTS
 from sim.server import MODES, SimulatedModules
 
 from ..daemon.embedded import standing_pose
-from ..logfile import deep_link, live_url
+from ..logfile import live_banner
 from ..mcaplog import McapLog
 from ..worldfeed import SimFeed
 from . import live
@@ -142,9 +142,7 @@ def _live_feed(args: argparse.Namespace, sim: SimulatedModules):
     log = McapLog(None, live=where)
     log.add_scenery(sim.backend.scenery().as_dict(), sim.spec.peak_torque)
     log.start_clock()
-    url = live_url(where[0], log.live_port)
-    print(f"sea sim: live view on {url}; open in Foxglove: {deep_link(url)}", file=sys.stderr,
-          flush=True)
+    print(f"sea sim: {live_banner(where[0], log.live_port)}", file=sys.stderr, flush=True)
     return SimFeed(log, sim.backend, [f"module {n}" for n in sim.nodes])
 
 

@@ -25,7 +25,7 @@ from sea_modules.driver import ConfigError, DiscoveryError, DriverError, StateEr
 from sea_modules.protocol import ConfigStatus, State
 from sim.progress import wave_period
 
-from ..logfile import deep_link, live_url
+from ..logfile import live_banner
 from ..mcaplog import McapLog
 from ..version import version
 from ..worldfeed import WORLD_RATE, world_message
@@ -149,9 +149,7 @@ def _open_log(s: Session, backend, hooks: Hooks) -> McapLog | None:
     log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata), live=s.live,
                   can_frames=s.can_frames and s.can_log, command_socket=s.command_socket)
     if log.live_port is not None:
-        url = live_url(s.live[0], log.live_port)
-        print(f"sea: live view on {url}; open in Foxglove: {deep_link(url)}", file=sys.stderr,
-              flush=True)
+        print(f"sea: {live_banner(s.live[0], log.live_port)}", file=sys.stderr, flush=True)
     scenery = getattr(backend, "scenery", None)
     if scenery is not None:
         log.add_scenery(scenery().as_dict(), backend.spec.peak_torque)
