@@ -8,7 +8,10 @@ when it ends: a local instance with `--jobs` CPUs and no dashboard.
 That local instance runs in a process of its own, inside a network namespace that holds
 nothing but a loopback interface (`unshare --net --map-root-user`, Linux): Ray 2.61's servers
 (GCS, raylet, workers) listen on every interface whatever node address they are given, and the
-namespace is what keeps them on 127.0.0.1. Where no such namespace can be made, the command
+namespace is what keeps them on 127.0.0.1. It is a PID namespace too, with that process as its
+init: when it ends, the kernel ends everything Ray started in it (Ray's dashboard and runtime-env
+agents outlive `ray.shutdown()` by seconds to tens of seconds on a busy machine), so nothing is
+left running whatever way the command stops. Where no such namespace can be made, the command
 says so and starts nothing. The process gets the trials on its stdin and sends each `Outcome`
 back on its stdout as it finishes (pickles). Ctrl-C reaches it with the rest of the terminal's
 process group: it cancels every task not yet finished and stops Ray.
@@ -33,7 +36,9 @@ from collections.abc import Callable, Sequence
 from .runner import Outcome, Trial, run_timed
 
 LOOPBACK = "127.0.0.1"
-NAMESPACE = ("unshare", "--net", "--map-root-user")
+# --kill-child: should unshare itself be killed, its child (the namespace's init) goes too
+NAMESPACE = ("unshare", "--net", "--pid", "--fork", "--mount-proc", "--kill-child",
+             "--map-root-user")
 
 
 def _ray():
