@@ -343,7 +343,6 @@ def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
     one batch: no FEEDBACK frame waits for the receiver thread to be woken."""
     import threading
 
-    from sea_modules.protocol import FEEDBACK
     from sim.inprocess import pair
     from sim.server import SimulatedModules
     host, _ = pair(lambda end: SimulatedModules(end, "snake18", mode="lockstep"))
@@ -351,13 +350,12 @@ def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
     with ModuleGroup(host, range(1, 19)) as group:
         group.discover(strict=True)
         group.enable()
-        act = group._act
+        on_feedback = group._on_feedback  # where every FEEDBACK frame of ours ends up
 
-        def spy(msg, now, read):
-            if FEEDBACK.base_id <= msg.arbitration_id < FEEDBACK.base_id + 0x80:
-                where.append(threading.current_thread().name)
-            act(msg, now, read)
-        group._act = spy
+        def spy(i, data, now):
+            where.append(threading.current_thread().name)
+            on_feedback(i, data, now)
+        group._on_feedback = spy
         for _ in range(50):
             assert group.cycle(np.zeros(18)).all_fresh
     host.shutdown()

@@ -26,10 +26,17 @@ frames = st.lists(st.tuples(st.integers(0, 0x7FF), st.binary(max_size=8)),
                   min_size=BATCH, max_size=BATCH)
 
 
+def _module_states(fw) -> np.ndarray:
+    """Every module's state, setpoint and configuration registers: one column per module."""
+    return np.vstack([fw.state, fw.setpoint, *fw.config.values()]).astype(float)
+
+
+# One test for the decoder and the firmware on the same frames: drawing 10^5 frames is most
+# of the cost (about 15 s here), so they are drawn once for both properties.
 @pytest.mark.slow
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=True)
 @given(frames)
-def test_the_decoder_only_ever_raises_invalid_frame(batch):
+def test_random_frames_the_decoder_raises_only_invalid_frame_and_the_firmware_survives(batch):
     for i, (_, payload) in enumerate(batch):
         spec = FRAMES[i % len(FRAMES)]
         try:
@@ -37,26 +44,19 @@ def test_the_decoder_only_ever_raises_invalid_frame(batch):
         except InvalidFrame:
             continue
         assert isinstance(values, dict) and len(payload) == spec.length
-
-
-def _module_state(fw, i):
-    return (int(fw.state[i]), float(fw.setpoint[i]),
-            tuple(float(v[i]) for v in fw.config.values()))
-
-
-@pytest.mark.slow
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=True)
-@given(frames)
-def test_the_firmware_survives_random_frames_and_invalid_ones_change_nothing(batch):
+    # the firmware: a frame a module counts as invalid changes none of its state
     spec = robot("snake18")
     fw = ModuleFirmware(spec.nodes, ideal_backend(spec), lambda arb, data: None)
     fw.boot(0.0, 0.0)
     for k, (arb, payload) in enumerate(batch):
         before_invalid = fw.frames_invalid.copy()
-        before = [_module_state(fw, i) for i in range(fw.n)]
+        before = _module_states(fw)
         fw.handle(arb, payload, now=0.001 * k, wall=0.001 * k)
-        for i in np.flatnonzero(fw.frames_invalid > before_invalid):
-            assert _module_state(fw, i) == before[i], (hex(arb), payload.hex())
+        hit = np.flatnonzero(fw.frames_invalid > before_invalid)
+        if hit.size:
+            after = _module_states(fw)
+            changed = hit[(after[:, hit] != before[:, hit]).any(axis=0)]
+            assert not changed.size, (hex(arb), payload.hex(), changed.tolist())
 
 
 def test_the_driver_counts_every_random_frame_and_still_works():

@@ -60,6 +60,8 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
         self._reads = 0  # frames the receiver has read from the bus
         n = len(self.nodes)
         self._index = {node: i for i, node in enumerate(self.nodes)}
+        # each of our modules' FEEDBACK identifier, to its column (the receiver's fast path)
+        self._fb_column = {FEEDBACK.frame_id(node): i for node, i in self._index.items()}
         # GROUP_POS packing: which (group, slot) each module's setpoint goes into
         groups = sorted({(node - 1) // 4 for node in self.nodes})
         self._groups = groups

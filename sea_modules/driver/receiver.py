@@ -46,11 +46,23 @@ class Receiver:
 
     def _dispatch_all(self, msgs: list[can.Message]) -> None:
         """Act on a batch of frames read from the bus (a lockstep bus's answers), under one
-        hold of the lock."""
+        hold of the lock. A plain data frame with one of our modules' FEEDBACK identifiers
+        goes straight to `_on_feedback` (what `_act` would do with it, without the lookups:
+        most of a cycle's frames are these)."""
         now = time.perf_counter()
+        columns = self._fb_column
         with self._cond:
             for msg in msgs:
-                self._act(msg, now, True)
+                i = columns.get(msg.arbitration_id)
+                if i is None or msg.is_extended_id or msg.is_remote_frame or msg.is_fd \
+                        or msg.is_error_frame:
+                    self._act(msg, now, True)
+                    continue
+                self._counters.frames_received += 1
+                self._reads += 1
+                if self._settle_at is not None and self._reads >= self._settle_at:
+                    self._cond.notify_all()
+                self._on_feedback(i, bytes(msg.data), now)
 
     def _act(self, msg: can.Message, now: float, read: bool) -> None:
         """With `_cond` held: one frame's effect on the group's state."""
@@ -74,7 +86,11 @@ class Receiver:
             return
         data = bytes(msg.data)
         if spec is FEEDBACK:
-            self._on_feedback(node, data, now)
+            i = self._index.get(node)
+            if i is None:
+                c.unexpected_frames += 1
+            else:
+                self._on_feedback(i, data, now)
             return
         try:
             values = spec.decode(data)
@@ -101,12 +117,9 @@ class Receiver:
         if node not in self._index:
             c.unexpected_frames += 1
 
-    def _on_feedback(self, node: int, data: bytes, now: float) -> None:
+    def _on_feedback(self, i: int, data: bytes, now: float) -> None:
+        """FEEDBACK from the module in column i."""
         c = self._counters
-        i = self._index.get(node)
-        if i is None:
-            c.unexpected_frames += 1
-            return
         if len(data) != FEEDBACK.length:
             c.invalid_frames += 1
             return

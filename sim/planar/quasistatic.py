@@ -59,25 +59,33 @@ def body_steps(theta, floor: str = "coulomb", spec: RobotSpec = SNAKE18, mu: flo
     n = spec.n_modules
     if floor == "viscous":
         weight = np.r_[np.full(n, drag), 0.0, 0.0]  # drag at the module centres only
-        return _weighted_solve(A, b, np.broadcast_to(weight, b.shape[:2]))
+        return _weighted_solve(_normal_terms(A, b), np.broadcast_to(weight, b.shape[:2]))
     if floor != "coulomb":
         raise ValueError(f"floor must be coulomb or viscous, not {floor!r}")
     weight = np.full(n + 2, mu * spec.module_mass * 9.81)
     weight[n:] *= spec.module_length / 4  # the rods' spin friction torque
-    x = _weighted_solve(A, b, np.broadcast_to(weight, b.shape[:2]))
+    normal = _normal_terms(A, b)  # the same every iteration: only the weights change
+    x = _weighted_solve(normal, np.broadcast_to(weight, b.shape[:2]))
     for _ in range(ITERATIONS):
-        moved = np.linalg.norm(np.einsum("tkij,tj->tki", A, x) + b, axis=-1)
-        x_new = _weighted_solve(A, b, weight / np.maximum(moved, EPS))
+        moved = np.linalg.norm((A @ x[:, None, :, None])[..., 0] + b, axis=-1)
+        x_new = _weighted_solve(normal, weight / np.maximum(moved, EPS))
         if np.max(np.abs(x_new - x)) < 1e-15:
             return x_new
         x = x_new
     return x
 
 
-def _weighted_solve(A, b, w):
-    """argmin_x sum_k w_k |A_k x + b_k|^2 at every step."""
-    M = np.einsum("tk,tkij,tkil->tjl", w, A, A)
-    rhs = -np.einsum("tk,tkij,tki->tj", w, A, b)
+def _normal_terms(A, b):
+    """Each term's A_k^T A_k (T, terms, 3, 3) and A_k^T b_k (T, terms, 3)."""
+    At = np.swapaxes(A, -1, -2)
+    return At @ A, (At @ b[..., None])[..., 0]
+
+
+def _weighted_solve(normal, w):
+    """argmin_x sum_k w_k |A_k x + b_k|^2 at every step, from the terms' normal equations."""
+    AtA, Atb = normal
+    M = np.einsum("tk,tkjl->tjl", w, AtA)
+    rhs = -np.einsum("tk,tkj->tj", w, Atb)
     return np.linalg.solve(M, rhs[..., None])[..., 0]
 
 

@@ -21,8 +21,12 @@ class CanCapture(can.Listener):
         self.count = 0
 
     def on_message_received(self, msg: can.Message) -> None:
-        # on the loop's thread (in-process bus): keep it to a tuple, the writer makes the JSON
-        t = max(self.clock(), self._last + 1e-6)
+        # on the loop's thread (in-process bus), for every frame: keep it to a tuple, the
+        # writer makes the JSON
+        t = self.clock()
+        after = self._last + 1e-6
+        if t < after:
+            t = after
         self._last = t
         self._frames.append((t, msg.arbitration_id, bytes(msg.data)))
         self.count += 1

@@ -148,10 +148,11 @@ class ControlLoop:
         if lim is None:
             self._sent = setpoints
             return setpoints
-        out = np.clip(setpoints, lim.position_min, lim.position_max)
+        # np.clip's bits, without its Python wrapper's cost (every cycle)
+        out = np.minimum(np.maximum(setpoints, lim.position_min), lim.position_max)
         if self._sent is not None:
             step = lim.speed_limit * self.dt
-            out = np.clip(out, self._sent - step, self._sent + step)
+            out = np.minimum(np.maximum(out, self._sent - step), self._sent + step)
         changed = np.abs(out - setpoints) > 1e-12
         if changed.any():
             if not (self.stats.limited or self._tally["limited"]):
