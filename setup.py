@@ -1,13 +1,16 @@
-"""The compiled parts: the simulators' substep loops (issue 15), one C call a control period
-instead of some 30 numpy and engine calls a millisecond:
+"""The compiled parts (issue 15): the simulators' substep loops, one C call a control period
+instead of some 30 numpy and engine calls a millisecond, and the simulated firmware's per-SYNC
+arithmetic, three C calls instead of some sixty numpy calls on arrays of 18:
 - sim/planar/_substeps.c: the planar snake (the motors, the springs, Chipmunk, the contacts);
-- sim/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step).
-Both share the motor model (sim/substeps.h) and call the engines' own libraries through
-function addresses, so no engine headers or libraries are needed to build them.
+- sim/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step);
+- sim/_firmware.c: supervision, FEEDBACK encoding and servo commands (sim/firmware_kernel.py).
+The substep loops share the motor model (sim/substeps.h) and call the engines' own libraries
+through function addresses, so no engine headers or libraries are needed to build them.
 
 Everything else is in pyproject.toml. The extensions are optional: where no C compiler is found
-the install goes on without them, and the numpy loops run instead (the same results, bit for
-bit, slower; tests/test_planar_substeps.py and tests/test_mujoco_substeps.py check both).
+the install goes on without them, and the numpy code runs instead (the same results, bit for
+bit, slower; tests/test_planar_substeps.py, tests/test_mujoco_substeps.py and
+tests/test_firmware_kernel.py check both).
 """
 
 from setuptools import Extension, setup
@@ -19,4 +22,7 @@ setup(ext_modules=[
     Extension(f"sim.{engine}._substeps", [f"sim/{engine}/_substeps.c"], include_dirs=["sim"],
               depends=["sim/substeps.h", "sim/worker.h"], extra_compile_args=FLAGS, optional=True)
     for engine in ("planar", "mujoco")
+] + [
+    Extension("sim._firmware", ["sim/_firmware.c"], include_dirs=["sim"],
+              depends=["sim/substeps.h"], extra_compile_args=FLAGS, optional=True)
 ])

@@ -23,6 +23,7 @@ from sea_modules.protocol import (
 from sea_modules.protocol.registers import BY_ADDRESS
 
 from .backend import PhysicsBackend
+from .firmware_kernel import FirmwareKernel
 from .reporting import Reporting
 from .setpoints import Setpoints
 from .signals import LIMP, POSITION, Sensors
@@ -58,6 +59,7 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
             faults.bind(self.nodes, self.config["spring_k"])
         first = backend.sense()
         self._enc_output = first.output_angle.copy()  # stuck-encoder supervision
+        self._kernel = FirmwareKernel(self)  # the common case of a SYNC, compiled
 
     # ------------------------------------------------------------------ power-on and reset
     def _power_on(self, mask: np.ndarray, now: float) -> None:
@@ -137,15 +139,21 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
         """Hand each module's servo command to the physics: ENABLED tracks the (limited)
         setpoint, SAFE holds or goes limp as configured, every other state is limp."""
         c = self.config
+        self.limited, motor_target, mode, vff = self._kernel.apply() or self._servo_commands()
+        self.backend.command(mode, motor_target, vff, c["speed_limit"], c["torque_limit"])
+
+    def _servo_commands(self):
+        """_apply's arrays in numpy: (limited, motor target, servo mode, velocity ff)."""
+        c = self.config
         enabled = self.state == int(State.ENABLED)
         safe_hold = (self.state == int(State.SAFE)) & (c["safe_mode"] == int(SafeMode.DAMPED_HOLD))
         # np.clip's bits, without its Python wrapper's cost
         target = np.minimum(np.maximum(self.setpoint, c["position_min"]), c["position_max"])
-        self.limited = enabled & (target != self.setpoint)
+        limited = enabled & (target != self.setpoint)
         motor_target = np.where(enabled, target + self.torque_ff / c["spring_k"], self.hold)
         mode = np.where(enabled | safe_hold, POSITION, LIMP)
         vff = np.where(enabled, self.velocity_ff, 0.0)
-        self.backend.command(mode, motor_target, vff, c["speed_limit"], c["torque_limit"])
+        return limited, motor_target, mode, vff
 
     # ------------------------------------------------------------------ incoming frames
     def handle(self, arbitration_id: int, data: bytes, now: float, wall: float,

@@ -31,16 +31,21 @@ class Reporting:
         return bits
 
     def _send_feedback(self, sensors, heard: np.ndarray) -> None:
+        payload = self._kernel.feedback(sensors) or self._feedback_payload(sensors)
+        ids, send = self._feedback_ids, self.send
+        for i in range(self.n) if heard is self._everyone else np.flatnonzero(heard).tolist():
+            send(ids[i], payload[8 * i:8 * i + 8])
+
+    def _feedback_payload(self, sensors) -> bytes:
+        """Every module's FEEDBACK payload, laid end to end, in numpy (the compiled kernel's
+        reference, sim.firmware_kernel)."""
         deflection = sensors.motor_angle - sensors.output_angle
         values = np.array([sensors.output_angle, deflection, self.config["spring_k"] * deflection])
         rec = np.empty(self.n, dtype=FEEDBACK.dtype)
         FEEDBACK.put_physical_batch(rec, _VALUES, values.T)
         rec["status"] = self.status_bits(sensors)
         rec["cycle"] = self.cycle
-        payload = rec.tobytes()
-        ids, send = self._feedback_ids, self.send
-        for i in range(self.n) if heard is self._everyone else np.flatnonzero(heard).tolist():
-            send(ids[i], payload[8 * i:8 * i + 8])
+        return rec.tobytes()
 
     def _send_telemetry(self, sensors, heard: np.ndarray) -> None:
         div = self.config["telemetry_divider"]

@@ -41,7 +41,7 @@ static inline void sea_backdrive(sea_motors *m, long i, double theta_o)
 }
 
 /* A buffer of `bytes` bytes, or 0 with a ValueError. */
-static int need(Py_buffer *b, Py_ssize_t bytes, const char *name)
+static inline int need(Py_buffer *b, Py_ssize_t bytes, const char *name)
 {
     if (b->len != bytes) {
         PyErr_Format(PyExc_ValueError, "%s: %zd bytes, expected %zd", name, b->len, bytes);
@@ -52,7 +52,7 @@ static int need(Py_buffer *b, Py_ssize_t bytes, const char *name)
 
 /* The motors of n modules on SeaMotors' arrays (theta_m, _sat, target, velocity_ff,
  * speed_limit, _reach, _limp), or 0 with a ValueError when one has the wrong size. */
-static int sea_motors_on(sea_motors *m, Py_ssize_t n, Py_buffer *theta_m, Py_buffer *sat,
+static inline int sea_motors_on(sea_motors *m, Py_ssize_t n, Py_buffer *theta_m, Py_buffer *sat,
                          Py_buffer *target, Py_buffer *vff, Py_buffer *vmax, Py_buffer *reach,
                          Py_buffer *limp, int any_limp, double servo_rate)
 {

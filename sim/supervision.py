@@ -26,6 +26,8 @@ class Supervision:
         """Watchdog, encoder and over-temperature supervision (at every SYNC, and from `tick`).
         Returns True if a module changed state."""
         sensors = sensors or self.sense()
+        if self._kernel.quiet(sensors, now):  # the common case, compiled: nothing trips
+            return False
         enabled = self.state == int(State.ENABLED)
         idle = now - self.last_setpoint
         expired = enabled & (idle * 1000.0 > self.config["watchdog_ms"] + 1e-9)
