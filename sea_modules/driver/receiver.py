@@ -58,20 +58,21 @@ class Receiver:
                         or msg.is_error_frame:
                     self._act(msg, now, True)
                     continue
-                self._counters.frames_received += 1
-                self._reads += 1
-                if self._settle_at is not None and self._reads >= self._settle_at:
-                    self._cond.notify_all()
+                self._count_frame(True)
                 self._on_feedback(i, bytes(msg.data), now)
 
-    def _act(self, msg: can.Message, now: float, read: bool) -> None:
-        """With `_cond` held: one frame's effect on the group's state."""
-        c = self._counters
-        c.frames_received += 1
+    def _count_frame(self, read: bool) -> None:
+        """With `_cond` held: one more frame received (`read`: taken from the bus)."""
+        self._counters.frames_received += 1
         if read:
             self._reads += 1
             if self._settle_at is not None and self._reads >= self._settle_at:
                 self._cond.notify_all()  # the last answer to this SYNC: done when handled
+
+    def _act(self, msg: can.Message, now: float, read: bool) -> None:
+        """With `_cond` held: one frame's effect on the group's state."""
+        c = self._counters
+        self._count_frame(read)
         if msg.is_error_frame:
             c.bus_errors += 1
             return
