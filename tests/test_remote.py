@@ -161,6 +161,7 @@ def test_the_realtime_loop_holds_100_hz_across_processes(hub):
         sim.send_signal(signal.SIGINT)
         sim.wait(10)
     summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert done.returncode == 0 and summary["reason"] == "finished", done.stderr
+    assert done.returncode == 0 and summary["reason"] == "finished", \
+        (summary["reason"], summary["loop"], done.stderr)
     assert summary["mode"] == "realtime" and summary["loop"]["cycles"] >= 340  # of 350
     assert summary["loop"]["missing_feedback"] < 0.05 * summary["loop"]["module_cycles"]

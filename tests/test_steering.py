@@ -184,6 +184,27 @@ def test_a_refused_command_changes_nothing_and_is_logged(tmp_path):
     assert [c["accepted"] for c in commands] == [False, False]
 
 
+def test_a_client_that_connects_as_soon_as_the_socket_appears_is_never_refused(tmp_path):
+    """The socket's path appears only once it listens (a CI run caught a client refused in
+    the moment between bind and listen), and goes before the socket closes."""
+    from tools.daemon.commands import CommandServer
+    for k in range(40):
+        path = tmp_path / f"s{k}.sock"
+        made: list = []
+        starter = threading.Thread(target=lambda: made.append(
+            CommandServer(path, SteeredController(build("serpenoid")))))
+        starter.start()
+        deadline = time.time() + 10
+        while not path.exists():  # as a planner polling for it would, without sleeping
+            assert time.time() < deadline, "the command server never made its socket"
+        with SteerClient(str(path)):
+            pass
+        starter.join()
+        made[0].close()
+        assert not path.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".sea-")]  # no staging left
+
+
 def test_a_second_daemon_on_the_same_socket_is_refused(tmp_path):
     sock = tmp_path / "busy.sock"
     first = subprocess.Popen([sys.executable, "-m", "tools.cli", "control", "--sim", "free",

@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import secrets
 import socket
 import stat
 import threading
@@ -45,6 +46,11 @@ def default_socket_path() -> str:
     if base and os.path.isdir(base):
         return os.path.join(base, "sea-control.sock")
     return f"/tmp/sea-control-{os.getuid()}.sock"
+
+
+def _busy(path: str) -> CommandSocketBusy:
+    return CommandSocketBusy(f"another daemon serves commands on {path}: stop it, or give "
+                             "--command-socket another path")
 
 
 class CommandServer:
@@ -83,16 +89,33 @@ class CommandServer:
                 os.unlink(self.path)
             else:
                 probe.close()
-                raise CommandSocketBusy(f"another daemon serves commands on {self.path}: stop "
-                                        "it, or give --command-socket another path")
+                raise _busy(self.path)
+        # Bound and listening under a name of its own first, then linked to the path: the
+        # path appears only once it accepts (a client that connects as soon as it sees the
+        # file is never refused), and link() fails where another daemon got there first.
+        staging = os.path.join(os.path.dirname(os.path.abspath(self.path)),
+                               f".sea-{secrets.token_hex(4)}")
         sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         old = os.umask(0o177)  # the socket is created 0600: this user only
         try:
-            sock.bind(self.path)
+            sock.bind(staging)
+        except BaseException:
+            sock.close()
+            raise
         finally:
             os.umask(old)
-        os.chmod(self.path, 0o600)
-        sock.listen(8)
+        try:
+            os.chmod(staging, 0o600)
+            sock.listen(8)
+            os.link(staging, self.path)
+        except FileExistsError:
+            sock.close()
+            raise _busy(self.path) from None
+        except BaseException:
+            sock.close()
+            raise
+        finally:
+            os.unlink(staging)
         sock.settimeout(0.2)
         return sock
 
@@ -257,8 +280,8 @@ class CommandServer:
     def close(self) -> None:
         self.finish()
         self._stop.set()
-        self._sock.close()
-        try:
+        try:  # the path goes first: a client never finds it there with nobody listening
             os.unlink(self.path)
         except FileNotFoundError:
             pass
+        self._sock.close()
