@@ -155,8 +155,12 @@ def test_the_realtime_loop_holds_100_hz_across_processes(hub):
                            text=True)
     try:
         assert "serving" in sim.stdout.readline()  # said once the modules have booted
+        # the VM's stalls (docs/daemon.md, "This VM stalls") must not trip the modules: the
+        # watchdog and lost-after of the project's other realtime tests; the rate is what
+        # this test holds to
         done = sea("control", "--bus", hub, "--realtime", "--rate", "100", "--duration", "3",
-                   "--ramp", "0.5", "--json", "--quiet", "--max-overrun-fraction", "0.5")
+                   "--ramp", "0.5", "--json", "--quiet", "--max-overrun-fraction", "0.5",
+                   "--watchdog-ms", "1000", "--lost-after", "50")
     finally:
         sim.send_signal(signal.SIGINT)
         sim.wait(10)
