@@ -31,6 +31,18 @@ from .supervision import Supervision
 
 Send = Callable[[int, bytes], None]
 
+
+def _choice_table(name: str) -> np.ndarray:
+    """HEARTBEAT's field `name`: which raw values (of its type's whole range) it may carry."""
+    field = next(f for f in HEARTBEAT.fields if f.name == name)
+    table = np.zeros(np.iinfo(HEARTBEAT.dtype[name]).max + 1, dtype=bool)
+    table[sorted(field.choices)] = True
+    return table
+
+
+_HB_STATES, _HB_FAULTS = _choice_table("state"), _choice_table("fault")
+
+
 class ModuleFirmware(Supervision, Reporting, Setpoints):
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
@@ -107,6 +119,27 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
         self.send(HEARTBEAT.frame_id(int(self.nodes[i])),
                   HEARTBEAT.encode(state=int(self.state[i]), fault=int(self.fault[i]),
                                    uptime_ms=uptime, protocol_version=PROTOCOL_VERSION))
+
+    def _heartbeats(self, due: np.ndarray, now: float) -> None:
+        """`_heartbeat` for the modules in `due` (column indices, in order), their payloads
+        encoded in one numpy pass: the same bytes (a state or fault code that HEARTBEAT cannot
+        carry goes to `encode`, which says so)."""
+        rec = np.zeros(len(due), dtype=HEARTBEAT.dtype)
+        rec["state"] = self.state[due]
+        rec["fault"] = self.fault[due]
+        # int() of a non-negative float truncates, as astype does
+        rec["uptime_ms"] = (np.maximum(0.0, now - self.boot_time[due]) * 1000).astype(np.int64) \
+            & 0xFFFFFFFF
+        rec["protocol_version"] = PROTOCOL_VERSION
+        carried = (rec["state"] == self.state[due]) & (rec["fault"] == self.fault[due]) \
+            & _HB_STATES[rec["state"]] & _HB_FAULTS[rec["fault"]]
+        if np.count_nonzero(carried) != len(due):
+            for i in due.tolist():
+                self._heartbeat(i, now)
+            return
+        payload, ids, send, n = rec.tobytes(), self._heartbeat_ids, self.send, HEARTBEAT.length
+        for k, i in enumerate(due.tolist()):
+            send(ids[i], payload[n * k:n * (k + 1)])
 
     def _fault_frame(self, i: int, code: FaultCode, detail: int) -> None:
         self.send(FAULT.frame_id(int(self.nodes[i])),
@@ -264,6 +297,7 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
         """Node id -> column, and the GROUP_POS slots built from it (again after an ID_ASSIGN)."""
         self.col = {int(node): i for i, node in enumerate(self.nodes)}
         self._feedback_ids = (FEEDBACK.base_id | self.nodes).tolist()
+        self._heartbeat_ids = (HEARTBEAT.base_id | self.nodes).tolist()
         self._groups: dict[int, list[tuple[int, int]]] = {}  # _group_slots' cache
 
     def _on_config(self, i: int, data: bytes) -> None:
@@ -340,10 +374,9 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
             self.check(now, wall)
         if wall < self._next_due:
             return
-        due = wall >= self._next_heartbeat
-        for i in np.flatnonzero(due):
-            self._heartbeat(i, now)
-            self._next_heartbeat[i] = wall + self.config["heartbeat_ms"][i] / 1000.0
+        due = np.flatnonzero(wall >= self._next_heartbeat)
+        self._heartbeats(due, now)
+        self._next_heartbeat[due] = wall + self.config["heartbeat_ms"][due] / 1000.0
         self._next_due = float(self._next_heartbeat.min())
 
     def next_duty(self) -> float:

@@ -55,7 +55,7 @@ class SeaMotors:
         self._sat = np.zeros(self.n, dtype=bool)
         self._reach = self.torque_limit / self.k
         self._limp = self.mode == LIMP
-        self._any_limp = bool(self._limp.any())
+        self._any_limp = bool(np.count_nonzero(self._limp))
 
     def drive(self, theta_o: np.ndarray, h: float) -> np.ndarray:
         """One servo substep of h seconds against outputs at theta_o; returns theta_m."""

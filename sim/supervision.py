@@ -16,6 +16,7 @@ OVER_TEMPERATURE_C = 80.0
 # deflection is beyond PLAUSIBLE times that is a stuck encoder. A joint held against an obstacle
 # also reads still, but its deflection stays within the bound, so it does not trip.
 PLAUSIBLE = 1.5
+U32_MAX = 0xFFFFFFFF  # FAULT's detail field
 
 
 class Supervision:
@@ -52,9 +53,11 @@ class Supervision:
 
     def _trip(self, mask: np.ndarray, code: FaultCode, now: float, wall: float,
               detail: np.ndarray) -> None:
-        """FAULT (limp) with `code`, and a FAULT frame from each module."""
+        """FAULT (limp) with `code`, and a FAULT frame from each module. The detail saturates
+        at FAULT's u32 (an infinite reading says "beyond range", and is no crash)."""
         self._set_state(mask, State.FAULT, now, wall)
         self.fault[mask] = int(code)
+        detail = np.where(np.isnan(detail), U32_MAX, np.minimum(np.maximum(detail, 0), U32_MAX))
         for i in np.flatnonzero(mask):
             self._fault_frame(i, code, int(detail[i]))
 

@@ -384,3 +384,57 @@ def test_a_renumbered_module_takes_the_setpoint_of_its_new_group_slot():
     assert fw.setpoint[2] == 0.0
     group(4, 3, 3000)  # node 20
     assert fw.setpoint[2] == pytest.approx(0.3)
+
+
+def test_heartbeats_due_together_are_the_frames_each_module_would_send():
+    """`tick` encodes the heartbeats that fall due together in one numpy pass: the same frames,
+    in the same order, as one HEARTBEAT.encode per module; a state HEARTBEAT cannot carry is
+    still an error, not a wrong byte."""
+    from sim.robots import SNAKE18, ideal_backend
+    from sim.firmware import ModuleFirmware
+    rng = np.random.default_rng(5)
+    for trial in range(20):
+        batch, single = [], []
+        fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18),
+                            lambda fid, data: batch.append((fid, bytes(data))))
+        fw.boot(0.0, 0.0)
+        batch.clear()  # the boot-up frames
+        fw.state[:] = rng.integers(0, len(State), 18)
+        fw.fault[:] = rng.choice([int(c) for c in FaultCode], 18)
+        fw.boot_time[:] = rng.uniform(-5.0, 3000.0, 18)  # uptime 0 (booted later) to ~2^32 ms
+        due = np.flatnonzero(rng.random(18) < 0.7)
+        now = float(rng.uniform(0.0, 4.3e6))
+        fw._heartbeats(due, now)
+        fw.send = lambda fid, data: single.append((fid, bytes(data)))
+        for i in due:
+            fw._heartbeat(int(i), now)
+        assert batch == single and len(batch) == len(due)
+    fw.state[3] = 99
+    with pytest.raises(ValueError, match="state"):
+        fw._heartbeats(np.arange(18), 1.0)
+
+
+def test_a_stuck_encoder_beside_an_infinite_motor_reading_trips_with_a_saturated_detail():
+    """FAULT's detail is a u32: a deflection beyond it (here an infinite motor angle) saturates
+    there, where it used to raise OverflowError out of the firmware's SYNC."""
+    import dataclasses
+    from sea_modules.protocol import FAULT
+    from sim.robots import SNAKE18, ideal_backend
+    from sim.firmware import ModuleFirmware
+    sent = []
+    fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18),
+                        lambda fid, data: sent.append((fid, bytes(data))))
+    fw.boot(0.0, 0.0)
+    fw.state[:] = int(State.ENABLED)
+    fw.last_setpoint[:] = 1.0
+    sensors = fw.sense()
+    fw.check(1.0, 1.0, sensors)  # the first sample: the encoders' last reading
+    motor = sensors.motor_angle.copy()
+    motor[4], motor[7] = np.inf, 10_000.0  # 1e10 urad: beyond the u32 too
+    sent.clear()
+    assert fw.check(1.001, 1.001, dataclasses.replace(sensors, motor_angle=motor))
+    faults = {fid & 0x7F: FAULT.decode(data) for fid, data in sent if fid >> 7 == FAULT.function}
+    assert sorted(faults) == [5, 8]
+    assert all(f["code"] == int(FaultCode.ENCODER) and f["detail"] == 0xFFFFFFFF
+               for f in faults.values())
+    assert fw.state[4] == fw.state[7] == int(State.FAULT) and fw.state[0] == int(State.ENABLED)

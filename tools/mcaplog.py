@@ -196,6 +196,20 @@ def records(path: str | Path):
                 return
 
 
+def checked_log(path: str | Path) -> Path:
+    """The log at `path`, or a ValueError saying why it is not one."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{path}: a folder, not a log (give one .mcap file)")
+    if not p.is_file():
+        raise ValueError(f"{path}: no such file")
+    with open(p, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise ValueError(f"{path}: not an MCAP file")
+    check_readable(p)
+    return p
+
+
 def check_readable(path: str | Path) -> None:
     """ValueError unless `path` is an MCAP file whose first record (its header) reads: a file
     that is the magic followed by garbage is not a log, finished or not."""

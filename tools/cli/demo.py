@@ -16,7 +16,7 @@ import json
 import shlex
 
 from . import control
-from .log import plot_preset
+from .log_plot import plot_preset
 
 
 def register(sub: argparse._SubParsersAction) -> None:

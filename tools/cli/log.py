@@ -19,9 +19,6 @@ import csv
 import json
 import sys
 from collections import Counter, defaultdict
-from pathlib import Path
-
-import numpy as np
 
 from sea_modules.busload import frame_bits
 from sim.progress import describe, measure, wave_period
@@ -31,7 +28,8 @@ from ..daemon.stats import LoopStats
 from ..scene_render import VIEWS
 from .bar import frame_bar, wanted
 from .live import add_options as add_live_options
-from ..mcaplog import check_readable, is_finished, read_messages, read_metadata, recover
+from ..mcaplog import checked_log, is_finished, read_messages, read_metadata, recover
+from .log_plot import plot_fields, plot_preset
 
 
 LOG = "an MCAP run log (sea control --log)"
@@ -109,20 +107,6 @@ def _bitrate(text: str) -> float:
     return value
 
 
-def _check(path: str) -> Path:
-    """The log at `path`, or a ValueError saying why it is not one."""
-    p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"{path}: a folder, not a log (give one .mcap file)")
-    if not p.is_file():
-        raise ValueError(f"{path}: no such file")
-    with open(p, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise ValueError(f"{path}: not an MCAP file")
-    check_readable(p)
-    return p
-
-
 # ---------------------------------------------------------------------- info
 def summarise(path: str) -> dict:
     """What `sea log info` shows; its loop statistics are the daemon summary's, from the same
@@ -132,7 +116,7 @@ def summarise(path: str) -> dict:
     last: dict[str, float] = {}
     events, loop, world_t, com = [], [], [], []
     commands = []
-    for topic, t, msg in read_messages(_check(path), decode={"/events", "/loop", "/world",
+    for topic, t, msg in read_messages(checked_log(path), decode={"/events", "/loop", "/world",
                                                                "/command"}):
         counts[topic] += 1
         if topic == "/command":
@@ -204,65 +188,6 @@ def cmd_info(args) -> int:
     return 0
 
 
-# ---------------------------------------------------------------------- series
-def series(path: str, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
-    """(times, values) of one field; values (T,) or (T, K) for arrays."""
-    ts, vs = [], []
-    for tp, t, msg in read_messages(_check(path), {topic}):
-        if tp == topic:
-            if field not in msg:
-                raise ValueError(f"{topic} has no field {field!r}; fields: {', '.join(msg)}")
-            ts.append(t)
-            vs.append(msg[field])
-    if not ts:
-        raise ValueError(f"{path}: no messages on {topic}")
-    return np.array(ts), np.array(vs, dtype=float)
-
-
-def _matplotlib():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def plot_fields(path: str, fields: list[str], out: str | Path, names: dict | None = None) -> Path:
-    plt = _matplotlib()
-    fig, axes = plt.subplots(len(fields), 1, figsize=(9, 2.6 * len(fields)), sharex=True,
-                             squeeze=False)
-    for ax, spec in zip(axes[:, 0], fields):
-        topic, _, field = spec.rpartition(".")
-        if not topic.startswith("/"):
-            raise ValueError(f"--field {spec!r}: expected TOPIC.FIELD such as /shape.sigma_d")
-        t, v = series(path, topic, field)
-        labels = (names or {}).get(topic)
-        if v.ndim == 1:
-            ax.plot(t, v, lw=1)
-        else:
-            for i in range(v.shape[1]):
-                ax.plot(t, v[:, i], lw=1, label=labels[i] if labels and i < len(labels) else str(i))
-            if v.shape[1] <= 12:
-                ax.legend(fontsize=7, ncol=min(v.shape[1], 6), loc="upper right")
-        ax.set_ylabel(spec, fontsize=8)
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return Path(out)
-
-
-def plot_preset(path: str | Path, out: str | Path, preset: str = "shape") -> Path:
-    """shape: sigma_d and F_sigma per shape parameter (the paper's Figs. 2 and 5)."""
-    names = None
-    for _, _, msg in read_messages(_check(str(path)), {"/shape"}):
-        names = msg["names"]
-        break
-    if names is None:
-        raise ValueError(f"{path}: no /shape messages to plot")
-    return plot_fields(str(path), ["/shape.sigma_d", "/shape.force"], out, {"/shape": names})
-
-
 def cmd_plot(args) -> int:
     if args.preset:
         out = plot_preset(args.file, args.output, args.preset)
@@ -276,7 +201,7 @@ def cmd_plot(args) -> int:
 
 def cmd_export(args) -> int:
     rows, header = [], None
-    for topic, t, msg in read_messages(_check(args.file), {args.csv}):
+    for topic, t, msg in read_messages(checked_log(args.file), {args.csv}):
         flat = {"t": t}
         for k, v in msg.items():
             if isinstance(v, list) and v and isinstance(v[0], str):
@@ -303,7 +228,7 @@ def cmd_export(args) -> int:
 # ---------------------------------------------------------------------- frames
 def frames(path: str):
     """(time s, arbitration id, data bytes) of every logged frame."""
-    for _, _, msg in read_messages(_check(path), {"/can"}):
+    for _, _, msg in read_messages(checked_log(path), {"/can"}):
         for t, fid, data in msg["frames"]:
             yield float(t), int(fid), bytes.fromhex(data)
 
@@ -339,7 +264,7 @@ def cmd_busload(args) -> int:
 
 
 def cmd_recover(args) -> int:
-    _check(args.file)
+    checked_log(args.file)
     n = recover(args.file, args.output)
     print(f"sea log: recovered {n} messages into {args.output}")
     return 0
@@ -348,7 +273,7 @@ def cmd_recover(args) -> int:
 def cmd_render(args) -> int:
     """The run from its /scene, seen from above (planar worlds) or in perspective (3-D)."""
     from .. import scene_render
-    path = _check(args.file)
+    path = checked_log(args.file)
     updates = [(t, m) for _, t, m in read_messages(path, {"/scene"})]
     if not updates:
         raise ValueError(f"{args.file}: no /scene messages (a log of a simulated world has "
@@ -380,7 +305,7 @@ def cmd_serve(args) -> int:
     from ..logfile import deep_link, live_url
     from ..replay import Replay
     from .live import address
-    path = _check(args.file)
+    path = checked_log(args.file)
     if not args.speed > 0:
         raise ValueError(f"--speed must be positive, got {args.speed:g}")
     host, port = address(args)
