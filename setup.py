@@ -3,7 +3,8 @@ instead of some 30 numpy and engine calls a millisecond, and the simulated firmw
 arithmetic, three C calls instead of some sixty numpy calls on arrays of 18:
 - sim/planar/_substeps.c: the planar snake (the motors, the springs, Chipmunk, the contacts);
 - sim/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step);
-- sim/_firmware.c: supervision, FEEDBACK encoding and servo commands (sim/firmware_kernel.py).
+- sim/_firmware.c: supervision, FEEDBACK encoding and servo commands (sim/firmware_kernel.py);
+- sim/_motor.c: the motor model's end of a period and its sensors (sim/motor.py).
 The substep loops share the motor model (sim/substeps.h) and call the engines' own libraries
 through function addresses, so no engine headers or libraries are needed to build them.
 
@@ -23,6 +24,7 @@ setup(ext_modules=[
               depends=["sim/substeps.h", "sim/worker.h"], extra_compile_args=FLAGS, optional=True)
     for engine in ("planar", "mujoco")
 ] + [
-    Extension("sim._firmware", ["sim/_firmware.c"], include_dirs=["sim"],
+    Extension(f"sim.{name}", [f"sim/{name}.c"], include_dirs=["sim"],
               depends=["sim/substeps.h"], extra_compile_args=FLAGS, optional=True)
+    for name in ("_firmware", "_motor")
 ])

@@ -12,7 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import compiled
 from .signals import LIMP, Sensors
+
+try:
+    from . import _motor  # end and sensors compiled (sim/_motor.c): numpy's bits, one call
+except ImportError:  # no C compiler at install: numpy does it
+    _motor = None
+_F64, _BOOL = np.dtype(np.float64), np.dtype(np.bool_)  # numpy's own (singleton) descriptors
 
 
 class SeaMotors:
@@ -36,6 +43,7 @@ class SeaMotors:
         self.r_thermal, self.tau_thermal = thermal_resistance, thermal_time_constant
         self.ambient, self.supply = ambient, supply_voltage
         self.temperature = np.full(n, ambient)
+        self._wanted = compiled.wanted()  # sim/_motor.c, unless SEA_SIM_NUMPY=1
         self.begin()
 
     def command(self, mode, target, velocity_ff, speed_limit, torque_limit) -> None:
@@ -78,6 +86,17 @@ class SeaMotors:
 
     def end(self, theta_o: np.ndarray, dt: float) -> None:
         """Finish a physics step of dt seconds: motor speed, saturation flags, winding heat."""
+        if self._compiled(theta_o):
+            omega, saturated = np.empty(self.n), np.empty(self.n, dtype=bool)
+            try:
+                _motor.end(self.theta_m, self._start, theta_o, self.k, self._sat, self._limp,
+                           self.temperature, omega, saturated, dt, self.kt, self.r_winding,
+                           self.r_thermal, self.ambient, self.tau_thermal)
+            except (BufferError, ValueError, TypeError):  # not contiguous, another length: numpy
+                pass
+            else:
+                self.omega_m, self.saturated = omega, saturated
+                return
         self.omega_m = (self.theta_m - self._start) / dt
         self.saturated = self._sat & ~self._limp  # the mode held since begin()
         loss = (self.torque(theta_o) / self.kt) ** 2 * self.r_winding
@@ -88,7 +107,35 @@ class SeaMotors:
         """What each module measures: k (motor - output)."""
         return self.k * (self.theta_m - theta_o)
 
+    def _compiled(self, a: np.ndarray, b: np.ndarray | None = None) -> bool:
+        """sim/_motor.c may take this call: built, wanted, and the arrays float64 (bool for the
+        flags). Their lengths and contiguity it checks itself (ValueError, BufferError), and
+        the caller then takes the numpy path."""
+        if _motor is None or not self._wanted:
+            return False
+        try:
+            return (a.dtype is _F64 and (b is None or b.dtype is _F64)
+                    and self.theta_m.dtype is _F64 and self._start.dtype is _F64
+                    and self.k.dtype is _F64 and self.temperature.dtype is _F64
+                    and self.omega_m.dtype is _F64 and self._sat.dtype is _BOOL
+                    and self._limp.dtype is _BOOL and self.saturated.dtype is _BOOL)
+        except AttributeError:  # not numpy arrays
+            return False
+
     def sensors(self, theta_o: np.ndarray, omega_o: np.ndarray) -> Sensors:
+        if self._compiled(theta_o, omega_o):
+            f, flags = np.empty((8, self.n)), np.empty(self.n, dtype=bool)
+            try:
+                _motor.sensors(theta_o, omega_o, self.theta_m, self.omega_m, self.saturated,
+                               self.temperature, self.k, self.kt, self.ambient, self.supply,
+                               f[0], f[1], f[2], f[3], flags, f[4], f[5], f[6], f[7])
+            except (BufferError, ValueError, TypeError):  # not contiguous, another length: numpy
+                pass
+            else:
+                return Sensors(output_angle=f[0], motor_angle=f[1], output_velocity=f[2],
+                               motor_velocity=f[3], torque_saturated=flags,
+                               motor_temperature=f[4], board_temperature=f[5], current=f[6],
+                               voltage=f[7])
         current = self.torque(theta_o) / self.kt
         return Sensors(
             output_angle=np.array(theta_o, dtype=float), motor_angle=self.theta_m.copy(),

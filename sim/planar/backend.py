@@ -58,7 +58,8 @@ class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
             self.motors.target = self._theta.copy()
         self.path = [self.world.centre_of_mass()]
         self.times = [0.0]
-        self.last: StepMeasurement = self.world.measure()
+        self._taken = self.world.take_measure()  # `last`'s makings
+        self._last: StepMeasurement | None = None
         self.record_every = int(record_every)  # keep a picture frame every N steps (0: none)
         self.frames: list[Frame] = [self.frame()] if self.record_every else []
         self._steps = 0
@@ -93,12 +94,20 @@ class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
         self._omega = np.zeros(self.n)
         self._omega[self.in_plane] = world.joint_rates()
         motors.end(theta, dt)
-        self.last = world.measure()
+        self._taken, self._last = world.take_measure(), None
         self.path.append(world.centre_of_mass())
         self.times.append(self.time)
         self._steps += 1
         if self.record_every and self._steps % self.record_every == 0:
             self.frames.append(self.frame())
+
+    @property
+    def last(self) -> StepMeasurement:
+        """Ground truth over the last period (`PlanarWorld.measure`), computed when first read:
+        a run reads it seldom, and its arithmetic was a twentieth of a control cycle."""
+        if self._last is None:
+            self._last = self.world.measurement(self._taken)
+        return self._last
 
     def frame(self) -> Frame:
         """The snake now, for pictures."""

@@ -361,18 +361,28 @@ class PlanarWorld:
         still, with no ground friction behind the joint, the joint's spring balances exactly
         that torque: reported torque = -external torque. Ground friction is not in it: it is
         the load the paper's friction offset F_offset stands for."""
+        return self.measurement(self.take_measure())
+
+    def take_measure(self) -> tuple:
+        """What `measure` computes from, taken now and the accumulators started afresh: cheap,
+        where the computing is not (`measurement`, when someone reads it)."""
         impulse, contacts = self._contacts.take()
-        dt = self._elapsed or 1.0
+        pushes = [p for p in self.pushes if p.start <= self.time and p.end > self.time
+                  - (self._elapsed or 1.0)] if self.pushes else []
+        out = (impulse, contacts, self._elapsed or 1.0, self._push if self.pushes else None,
+               self.joint_positions(), pushes)
+        self._reset_accumulators()
+        return out
+
+    def measurement(self, taken: tuple) -> StepMeasurement:
+        """`measure`'s StepMeasurement from what `take_measure` took."""
+        impulse, contacts, dt, push, r, active = taken
         contact = impulse / dt
         force = contact[:, :2]  # the pegs' alone
-        total = contact + self._push / dt if self.pushes else contact
+        total = contact + push / dt if push is not None else contact
         moment = total[:, 2]
-        r = self.joint_positions()
         # moment about joint j of link l's forces: M_l - r_j x F_l; joint j's tail: l > j
         fx, fy = total[None, :, 0], total[None, :, 1]
         about = moment[None, :] - (r[:, 0:1] * fy - r[:, 1:2] * fx)
         tail = np.where(self._behind, about, 0.0).sum(axis=1)
-        active = [p for p in self.pushes if p.start <= self.time and p.end > self.time - dt]
-        out = StepMeasurement(force, tail, contacts, active)
-        self._reset_accumulators()
-        return out
+        return StepMeasurement(force, tail, contacts, active)
