@@ -32,17 +32,6 @@ from .supervision import Supervision
 Send = Callable[[int, bytes], None]
 
 
-def _choice_table(name: str) -> np.ndarray:
-    """HEARTBEAT's field `name`: which raw values (of its type's whole range) it may carry."""
-    field = next(f for f in HEARTBEAT.fields if f.name == name)
-    table = np.zeros(np.iinfo(HEARTBEAT.dtype[name]).max + 1, dtype=bool)
-    table[sorted(field.choices)] = True
-    return table
-
-
-_HB_STATES, _HB_FAULTS = _choice_table("state"), _choice_table("fault")
-
-
 class ModuleFirmware(Supervision, Reporting, Setpoints):
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
@@ -132,7 +121,7 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
             & 0xFFFFFFFF
         rec["protocol_version"] = PROTOCOL_VERSION
         carried = (rec["state"] == self.state[due]) & (rec["fault"] == self.fault[due]) \
-            & _HB_STATES[rec["state"]] & _HB_FAULTS[rec["fault"]]
+            & HEARTBEAT.valid_batch(rec)  # representable, and what decode would accept
         if np.count_nonzero(carried) != len(due):
             for i in due.tolist():
                 self._heartbeat(i, now)

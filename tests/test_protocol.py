@@ -196,6 +196,33 @@ def test_protocol_doc_tables_are_generated_from_the_table():
         "run: python -m sea_modules.protocol.doc"
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.sampled_from(["HEARTBEAT", "FAULT", "GROUP_POS", "POS_CMD", "NMT", "ID_ASSIGN"]),
+       st.data())
+def test_valid_batch_accepts_exactly_what_decode_accepts(name, data):
+    """Every frame kind with one layout: choices (HEARTBEAT's state and fault), keep values
+    outside the range (GROUP_POS), narrower ranges (POS_CMD). Raw values near the choices and
+    bounds as often as anywhere."""
+    import sea_modules.protocol as protocol
+    spec = getattr(protocol, name)
+    rec = np.zeros(data.draw(st.integers(1, 12)), dtype=spec.dtype)
+    for f in spec.fields:
+        info = np.iinfo(spec.dtype[f.name])
+        near = sorted({v for c in ([f.lo, f.hi, f.keep or 0] + sorted(f.choices or []))
+                       for v in (c - 1, c, c + 1) if info.min <= v <= info.max})
+        rec[f.name] = data.draw(st.lists(st.one_of(st.sampled_from(near),
+                                                   st.integers(int(info.min), int(info.max))),
+                                         min_size=len(rec), max_size=len(rec)))
+    valid = spec.valid_batch(rec)
+    for k in range(len(rec)):
+        try:
+            spec.decode(rec[k:k + 1].tobytes())
+            accepted = True
+        except InvalidFrame:
+            accepted = False
+        assert valid[k] == accepted, (name, rec[k])
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.lists(st.binary(min_size=8, max_size=8), min_size=1, max_size=20))
 def test_the_batch_codec_agrees_with_the_single_frame_one(payloads):

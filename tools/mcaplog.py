@@ -50,6 +50,7 @@ BATCH = 64  # messages handed to the writer at once
 BATCH_AGE = 0.05  # s: or when the oldest waiting is this old (a realtime run's data on disk)
 PIPE_BYTES = 1 << 20  # the pipe's buffer (Linux): seconds of a 500 Hz run's log
 ANSWER_WITHIN = 60.0  # s: the writer opens the file, or finishes it, within this
+MAGIC = b"\x89MCAP0\r\n"  # an MCAP file starts with it, and a finished one ends with it
 
 
 class McapLog:
@@ -204,7 +205,7 @@ def checked_log(path: str | Path) -> Path:
     if not p.is_file():
         raise ValueError(f"{path}: no such file")
     with open(p, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
+        if f.read(len(MAGIC)) != MAGIC:
             raise ValueError(f"{path}: not an MCAP file")
     check_readable(p)
     return p
@@ -258,7 +259,7 @@ def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
 def is_finished(path: str | Path) -> bool:
     """A finished file ends with the MCAP magic after its footer."""
     data = Path(path).read_bytes()
-    return len(data) > 16 and data.endswith(b"\x89MCAP0\r\n")
+    return len(data) > 2 * len(MAGIC) and data.endswith(MAGIC)
 
 
 def recover(src: str | Path, dst: str | Path) -> int:

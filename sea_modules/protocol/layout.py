@@ -19,6 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from .constants import MAX_NODE
+from .validity import batch_check
 
 TYPES: dict[str, tuple[str, int, int]] = {
     # name: (struct code, raw min, raw max)
@@ -336,20 +337,15 @@ class FrameSpec:
         view[...] = _to_raw(np.asarray(values, dtype=float), fields, scale, lo, hi)
 
     def valid_batch(self, records: np.ndarray) -> np.ndarray:
-        """Which of `unpack_batch`'s records have every field within its range (only the bounds
-        narrower than their type's are compared)."""
+        """Which of `unpack_batch`'s records `decode` would accept: `Field.valid` for every
+        field, in numpy (only the bounds narrower than their type's are compared)."""
         if "checks" not in self._structs:
-            checks = []
-            for f in self.fields:
-                if f.name.startswith("_reserved"):
-                    continue
-                info = np.iinfo(self.dtype[f.name])
-                checks += [(f.name, np.greater_equal, f.lo)] if f.lo > info.min else []
-                checks += [(f.name, np.less_equal, f.hi)] if f.hi < info.max else []
-            self._structs["checks"] = checks
+            self._structs["checks"] = [
+                (f.name, check) for f in self.fields if not f.name.startswith("_reserved")
+                for check in [batch_check(f, self.dtype[f.name])] if check is not None]
         ok = np.ones(len(records), dtype=bool)
-        for name, within, bound in self._structs["checks"]:
-            ok &= within(records[name], bound)
+        for name, check in self._structs["checks"]:
+            ok &= check(records[name])
         return ok
 
 

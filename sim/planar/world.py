@@ -367,9 +367,9 @@ class PlanarWorld:
         """What `measure` computes from, taken now and the accumulators started afresh: cheap,
         where the computing is not (`measurement`, when someone reads it)."""
         impulse, contacts = self._contacts.take()
-        pushes = [p for p in self.pushes if p.start <= self.time and p.end > self.time
-                  - (self._elapsed or 1.0)] if self.pushes else []
-        out = (impulse, contacts, self._elapsed or 1.0, self._push if self.pushes else None,
+        dt = self._elapsed or 1.0
+        pushes = [p for p in self.pushes if p.start <= self.time and p.end > self.time - dt]
+        out = (impulse, contacts, dt, self._push if self.pushes else None,
                self.joint_positions(), pushes)
         self._reset_accumulators()
         return out

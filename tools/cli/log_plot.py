@@ -10,14 +10,10 @@ import numpy as np
 from ..mcaplog import checked_log, read_messages
 
 
-def series(path: str, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
-    """(times, values) of one field; values (T,) or (T, K) for arrays."""
-    return fields_series(path, topic, [field])[field]
-
-
 def fields_series(path: str, topic: str, fields: list[str]
                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """`series` of several fields of one topic, in one pass through the log."""
+    """(times, values) of each of `fields` of one topic, in one pass through the log; values
+    (T,) or (T, K) for arrays."""
     ts, vs = [], {f: [] for f in fields}
     for tp, t, msg in read_messages(checked_log(path), {topic}):
         if tp == topic:
@@ -40,19 +36,19 @@ def _matplotlib():
 
 
 def plot_fields(path: str, fields: list[str], out: str | Path, names: dict | None = None) -> Path:
-    wanted: dict[str, list[str]] = {}  # topic -> its fields: one pass through the log each
-    for spec in fields:
-        topic, _, field = spec.rpartition(".")
+    specs = [spec.rpartition(".")[::2] for spec in fields]  # (topic, field)
+    for spec, (topic, _) in zip(fields, specs):
         if not topic.startswith("/"):
             raise ValueError(f"--field {spec!r}: expected TOPIC.FIELD such as /shape.sigma_d")
+    wanted: dict[str, list[str]] = {}  # topic -> its fields: one pass through the log each
+    for topic, field in specs:
         wanted.setdefault(topic, []).append(field)
     data = {(topic, field): ts for topic, fs in wanted.items()
             for field, ts in fields_series(path, topic, fs).items()}
     plt = _matplotlib()
     fig, axes = plt.subplots(len(fields), 1, figsize=(9, 2.6 * len(fields)), sharex=True,
                              squeeze=False)
-    for ax, spec in zip(axes[:, 0], fields):
-        topic, _, field = spec.rpartition(".")
+    for ax, spec, (topic, field) in zip(axes[:, 0], fields, specs):
         t, v = data[(topic, field)]
         labels = (names or {}).get(topic)
         if v.ndim == 1:
