@@ -15,7 +15,8 @@ killed too, `recover` rebuilds a finished, indexed file from every complete chun
 `mcap` library, record for record). `read_messages` reads a file's records linearly, which
 also works on a file that is still being written or was never finished (with mcap 1.6,
 `get_summary()` fails on those, and mcap's NonSeekingReader sorts, so it reads the whole file
-before it yields anything).
+before it yields anything); it does so with `tools.mcapscan`, which parses only the messages
+asked for.
 """
 
 from __future__ import annotations
@@ -30,11 +31,13 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import orjson
 from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from .logfile import CHUNK, CLOCK, SCENERY, SCHEMAS, LogFile
+from .mcapscan import scan
 from .protodecode import Decoder
 from .logwriter import LENGTH
 
@@ -229,37 +232,57 @@ def read_messages(path: str | Path, topics: set[str] | None = None,
     `decode`, only those topics' messages are decoded; the others come as None (counting)."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
+    wanted: set[int] = set()  # the channels of `topics` (or all), as they appear
     decoder = Decoder()
     start_ns = 0
-    for record in records(path):
-        if isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            channels[record.id] = record
-        elif isinstance(record, Metadata) and record.name == "time":
-            start_ns = int(record.metadata.get("start_ns", 0))
-        elif isinstance(record, Message) and record.channel_id in channels:
-            channel = channels[record.channel_id]
-            if topics is not None and channel.topic not in topics:
-                continue
-            t = (record.log_time - start_ns) / 1e9
+    for record in scan(path, wanted.__contains__):
+        if type(record) is tuple:
+            cid, log_time, data = record
+            channel = channels[cid]
+            t = (log_time - start_ns) / 1e9
             if decode is not None and channel.topic not in decode:
                 yield channel.topic, t, None
             elif channel.message_encoding == "json":
-                yield channel.topic, t, json.loads(record.data)
+                yield channel.topic, t, _json(data)
             else:
                 yield channel.topic, t, decoder.decode(schemas.get(channel.schema_id),
-                                                       channel.message_encoding, record.data)
+                                                       channel.message_encoding, data)
+        elif isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+            if topics is None or record.topic in topics:
+                wanted.add(record.id)
+        elif isinstance(record, Metadata) and record.name == "time":
+            start_ns = int(record.metadata.get("start_ns", 0))
+
+
+def _json(data: bytes):
+    """A JSON message, read back to what was written. orjson is five times as fast as `json`,
+    and reads orjson's own output exactly (tools.logfile.encode writes with it). But it turns
+    integers beyond 64 bits into floats, and refuses NaN and infinities; encode left those
+    messages to `json.dumps`, whose separators (", " and ": ") orjson never writes outside a
+    string, so a message that has them is read by `json` (a string that has them just takes
+    the slower way)."""
+    if b": " in data or b", " in data:
+        return json.loads(data)
+    return orjson.loads(data)
 
 
 def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
-    return {r.name: dict(r.metadata) for r in records(path) if isinstance(r, Metadata)}
+    """Every metadata record's, by name (the last of a name); the chunks stay unopened."""
+    return {r.name: dict(r.metadata) for r in scan(path, chunks=False)
+            if isinstance(r, Metadata)}
 
 
 def is_finished(path: str | Path) -> bool:
     """A finished file ends with the MCAP magic after its footer."""
-    data = Path(path).read_bytes()
-    return len(data) > 2 * len(MAGIC) and data.endswith(MAGIC)
+    with open(path, "rb") as f:
+        size = f.seek(0, os.SEEK_END)
+        if size <= 2 * len(MAGIC):
+            return False
+        f.seek(size - len(MAGIC))
+        return f.read() == MAGIC
 
 
 def recover(src: str | Path, dst: str | Path) -> int:

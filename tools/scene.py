@@ -45,23 +45,24 @@ def _pose(p) -> Pose:
                 orientation=Quaternion(x=p[4], y=p[5], z=p[6], w=p[3]))
 
 
-def _primitive(kind: str, pose, size, colour) -> tuple[str, object]:
-    """(the SceneEntity field, the primitive) of one solid."""
-    common = dict(pose=_pose(pose), size=Vector3(x=size[0], y=size[1], z=size[2]),
-                  color=Color(r=colour[0], g=colour[1], b=colour[2], a=colour[3]))
-    if kind == "box":
-        return "cubes", CubePrimitive(**common)
-    if kind == "cylinder":
-        return "cylinders", CylinderPrimitive(bottom_scale=1.0, top_scale=1.0, **common)
-    return "spheres", SpherePrimitive(**common)
+_FIELD = {"box": "cubes", "cylinder": "cylinders", "sphere": "spheres"}
+_MAKE = {"box": CubePrimitive, "sphere": SpherePrimitive,
+         "cylinder": lambda **kw: CylinderPrimitive(bottom_scale=1.0, top_scale=1.0, **kw)}
+
+
+def _size(size) -> Vector3:
+    return Vector3(x=size[0], y=size[1], z=size[2])
+
+
+def _colour(c) -> Color:
+    return Color(r=c[0], g=c[1], b=c[2], a=c[3])
 
 
 def _entity(eid: str, stamp: Timestamp, solids, metadata: dict | None = None) -> SceneEntity:
-    """An entity from (kind, pose, size, colour) solids."""
+    """An entity from (kind, pose, size Vector3, Color) solids."""
     fields: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
     for kind, pose, size, colour in solids:
-        name, prim = _primitive(kind, pose, size, colour)
-        fields[name].append(prim)
+        fields[_FIELD[kind]].append(_MAKE[kind](pose=_pose(pose), size=size, color=colour))
     meta = [KeyValuePair(key=k, value=str(v)) for k, v in (metadata or {}).items()]
     return SceneEntity(timestamp=stamp, frame_id=FRAME, id=eid, metadata=meta, **fields)
 
@@ -82,6 +83,17 @@ class SceneMessages:
                            for i in range(self.n)]
         self._trunk = [j for j, s in enumerate(self.moving) if s["module"] < 0 and s["robot"]]
         self._platform = [j for j, s in enumerate(self.moving) if not s["robot"]]
+        # what every frame repeats, made once: the moving solids' kinds and sizes (each
+        # message copies what it is given), the colours that do not change, and the
+        # fixed solids whole (only the entity's stamp changes)
+        self._sizes = [(s["kind"], _size(s["size"])) for s in self.moving]
+        self._trunk_colour = _colour(TRUNK_COLOUR)
+        self._fixed_colour = {kind: _colour(c) for kind, c in FIXED_COLOUR.items()}
+        self._world: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
+        for s in self.fixed:
+            self._world[_FIELD[s["kind"]]].append(_MAKE[s["kind"]](
+                pose=_pose(s["pose"]), size=_size(s["size"]),
+                color=self._fixed_colour[s["kind"]]))
         self._path: list[tuple[float, float, float]] = []
         self._repeated_at: float | None = None
 
@@ -92,36 +104,34 @@ class SceneMessages:
         poses = np.asarray(poses, dtype=float).reshape(-1, 7)
         if len(poses) != len(self.moving):
             raise ValueError(f"{len(poses)} poses for {len(self.moving)} moving solids")
+        poses = poses.tolist()  # Python floats: the messages' fields take them fastest
         stamp = stamp_of(ns)
         com3 = tuple(float(c) for c in com) + (0.0,) * (3 - len(com))
         self._path.append(com3)
-        entities = []
+        sizes, entities = self._sizes, []
         for i, solids in enumerate(self._of_module):
             tq = float(torque[i]) if torque is not None and i < len(torque) else 0.0
-            colour = torque_colour(tq, self.peak)
+            colour = _colour(torque_colour(tq, self.peak))
             meta = {"torque_Nm": round(tq, 4)}
             if deflection is not None and i < len(deflection):
                 meta["deflection_rad"] = round(float(deflection[i]), 5)
             entities.append(_entity(f"module {i + 1}", stamp, [
-                (self.moving[j]["kind"], poses[j], self.moving[j]["size"], colour)
-                for j in solids], meta))
+                (sizes[j][0], poses[j], sizes[j][1], colour) for j in solids], meta))
         if self._trunk:
             entities.append(_entity("trunk", stamp, [
-                (self.moving[j]["kind"], poses[j], self.moving[j]["size"], TRUNK_COLOUR)
-                for j in self._trunk]))
+                (sizes[j][0], poses[j], sizes[j][1], self._trunk_colour) for j in self._trunk]))
         if self._platform:
             entities.append(_entity("platform", stamp, [
-                (self.moving[j]["kind"], poses[j], self.moving[j]["size"],
-                 FIXED_COLOUR[self.moving[j]["kind"]]) for j in self._platform]))
+                (sizes[j][0], poses[j], sizes[j][1], self._fixed_colour[sizes[j][0]])
+                for j in self._platform]))
         if self._repeated_at is None or t - self._repeated_at >= REPEAT - 1e-9:
             self._repeated_at = t
-            entities.append(_entity("world", stamp, [
-                (s["kind"], s["pose"], s["size"], FIXED_COLOUR[s["kind"]]) for s in self.fixed]))
+            entities.append(SceneEntity(timestamp=stamp, frame_id=FRAME, id="world",
+                                        metadata=[], **self._world))
             entities.append(SceneEntity(timestamp=stamp, frame_id=FRAME, id="com path", lines=[
                 LinePrimitive(thickness=0.01, points=[Point3(x=x, y=y, z=z)
                                                      for x, y, z in self._path],
-                              color=Color(r=PATH_COLOUR[0], g=PATH_COLOUR[1], b=PATH_COLOUR[2],
-                                          a=PATH_COLOUR[3]))]))
+                              color=_colour(PATH_COLOUR))]))
         transforms = [self._transform(stamp, "body", poses[self._body()])]
         transforms += [self._transform(stamp, f"module {i + 1}", poses[s[0]])
                        for i, s in enumerate(self._of_module) if s]
