@@ -172,6 +172,18 @@ def test_realtime_loop_keeps_its_deadlines(capsys):
     assert loop["lateness_us_p50"] < 2000
 
 
+@pytest.fixture
+def reaped():
+    """Register a daemon a test starts: killed at the end if it still runs (a test that failed
+    before it stopped it leaves no `--duration inf` run behind; its writer then finishes)."""
+    started: list[subprocess.Popen] = []
+    yield started.append
+    for proc in started:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+
+
 def wait_for_messages(log: Path, topic: str, count: int, timeout: float = 30) -> None:
     end = time.time() + timeout
     while time.time() < end:
@@ -182,12 +194,13 @@ def wait_for_messages(log: Path, topic: str, count: int, timeout: float = 30) ->
 
 
 @pytest.mark.slow
-def test_sigterm_mid_run_finishes_the_log(tmp_path):
+def test_sigterm_mid_run_finishes_the_log(tmp_path, reaped):
     log = tmp_path / "term.mcap"
     # what is tested is the stop and the log; the rate of a 2 s realtime run on a loaded
     # 2-core machine (this test polls the file beside it) is the realtime tests' business
     proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
                *STALL_PROOF, "--max-overrun-fraction", "0.5")
+    reaped(proc)
     wait_for_messages(log, "/joints", 200)
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=30)
@@ -198,12 +211,13 @@ def test_sigterm_mid_run_finishes_the_log(tmp_path):
 
 
 @pytest.mark.slow
-def test_sigkill_mid_run_then_recover(tmp_path, capsys):
+def test_sigkill_mid_run_then_recover(tmp_path, reaped, capsys):
     """Killed with its log writer (the whole process group), a run leaves an unfinished log that
     reads up to its last chunk and that `sea log recover` finishes."""
     log, fixed = tmp_path / "killed.mcap", tmp_path / "fixed.mcap"
     proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
                *STALL_PROOF, start_new_session=True)
+    reaped(proc)
     wait_for_messages(log, "/joints", 300)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
@@ -226,12 +240,13 @@ def test_sigkill_mid_run_then_recover(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path):
+def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path, reaped):
     """SIGKILL to the daemon alone: the log writer sees its pipe close and finishes the file,
     which then has a summary and everything handed over before the kill."""
     log = tmp_path / "orphan.mcap"
     proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
                *STALL_PROOF)
+    reaped(proc)
     wait_for_messages(log, "/joints", 300)
     proc.kill()
     proc.wait(timeout=10)
@@ -377,6 +392,25 @@ def test_the_log_backlog_is_bounded_and_loses_nothing(tmp_path):
     log.close()
     assert deepest == BATCH - 1  # handed over at BATCH, never more kept
     assert sum(1 for _ in read_messages(tmp_path / "b.mcap", {"/joints"})) == n
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="SCHED_IDLE is Linux's")
+def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path):
+    """`background=True` (the session's for a lockstep run): the writer process runs at
+    SCHED_IDLE, and a producer that outruns it still gets every message into the file.
+    Without it the writer keeps the caller's policy (a realtime run's)."""
+    from tools.mcaplog import McapLog
+    policies = {}
+    for background in (True, False):
+        path = tmp_path / f"bg-{background}.mcap"
+        log = McapLog(path, background=background)
+        for k in range(5000):
+            log.write("/joints", k * 0.01, {"setpoint": [k * 1e-3] * 18})
+        log.flush()  # the writer has answered "ready": it set its policy before that
+        policies[background] = os.sched_getscheduler(log._proc.pid)
+        log.close()
+        assert sum(1 for _ in read_messages(path, {"/joints"})) == 5000
+    assert policies == {True: os.SCHED_IDLE, False: os.sched_getscheduler(0)}
 
 
 def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):

@@ -11,6 +11,14 @@ The pipe, on stdin: frames of a 4-byte little-endian length and a pickle. The fi
 death: its end of the pipe closes, and a killed daemon leaves a finished log (less the batch
 it had not yet handed over).
 
+`--background` (a lockstep run's log, tools.daemon.session): the writer takes only the cores'
+idle time (Linux `SCHED_IDLE`, else the lowest nice). In lockstep the daemon's thread and the
+simulator's physics thread keep both cores of a small machine busy, and a writer at their
+priority takes turns with the physics (which the loop then waits for), however little it has
+to do. In the background it writes while they wait; if the loop outruns it, the pipe fills
+and the loop waits for it (nothing is dropped, as ever). A realtime run's writer keeps its
+priority: a loop that waited for a starved writer would miss its deadlines.
+
 Answers, on stdout: one pickle, `{"ready": True, "port": PORT or None}` once the file is open
 and the live view (if any) listens, then at the end `{"written": N}` or `{"error": "..."}`. SIGINT and SIGTERM are ignored: a Ctrl-C or a systemd
 stop reaches the whole process group, and the daemon then closes its log itself. The writer
@@ -19,6 +27,7 @@ finishes when the daemon does.
 
 from __future__ import annotations
 
+import os
 import pickle
 import signal
 import struct
@@ -77,9 +86,25 @@ def serve(inp, out) -> int:
     return 0
 
 
-def main() -> int:
+def to_background() -> str:
+    """This process to the cores' idle time: SCHED_IDLE where there is one (Linux), else
+    nice 19. Which it got."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        return "SCHED_IDLE"
+    except (AttributeError, OSError):
+        try:
+            os.nice(19 - os.nice(0))
+        except (AttributeError, OSError):
+            return "unchanged"
+        return "nice 19"
+
+
+def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if "--background" in (sys.argv[1:] if argv is None else argv):
+        to_background()
     return serve(sys.stdin.buffer, sys.stdout.buffer)
 
 

@@ -58,11 +58,13 @@ MAGIC = b"\x89MCAP0\r\n"  # an MCAP file starts with it, and a finished one ends
 
 class McapLog:
     """A run log being written. `write` is cheap; `close` finishes the file and raises if the
-    writer failed."""
+    writer failed. `background`: the writer process takes only the cores' idle time (a
+    lockstep run's log; tools.logwriter says why)."""
 
     def __init__(self, path: str | Path | None, metadata: dict[str, dict[str, str]] | None = None,
                  process: bool = True, live: tuple[str, int] | None = None,
-                 can_frames: bool = False, command_socket: str | None = None):
+                 can_frames: bool = False, command_socket: str | None = None,
+                 background: bool = False):
         self.path = Path(path) if path is not None else None
         self.written = 0
         self.live_port: int | None = None
@@ -77,8 +79,10 @@ class McapLog:
         if process:
             # the writer's imports (about 0.1 s) overlap the daemon's discovery: its "ready"
             # is read at the first hand-over
-            self._proc = subprocess.Popen([sys.executable, "-m", "tools.logwriter"],
-                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            # background: a lockstep run's writer takes the cores' idle time (tools.logwriter)
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "tools.logwriter", *["--background"] * background],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE)
             try:
                 fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
             except (AttributeError, OSError):

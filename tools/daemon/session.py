@@ -147,7 +147,8 @@ def _open_log(s: Session, backend, hooks: Hooks) -> McapLog | None:
     if not (s.log or s.live):
         return None
     log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata), live=s.live,
-                  can_frames=s.can_frames and s.can_log, command_socket=s.command_socket)
+                  can_frames=s.can_frames and s.can_log, command_socket=s.command_socket,
+                  background=s.mode == "lockstep")
     if log.live_port is not None:
         print(f"sea: {live_banner(s.live[0], log.live_port)}", file=sys.stderr, flush=True)
     scenery = getattr(backend, "scenery", None)
