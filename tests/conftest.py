@@ -1,4 +1,5 @@
-"""Shared test set-up: hypothesis profiles, unique virtual channels, the simulated snake."""
+"""Shared test set-up: hypothesis profiles, unique virtual channels, the simulated snake, a short
+run's log."""
 
 from __future__ import annotations
 
@@ -40,3 +41,14 @@ def snake(channel):
         group.close()
         sim.stop()
         bus.shutdown()
+
+
+@pytest.fixture(scope="session")
+def run_log(tmp_path_factory):
+    """A short embedded run's log (1 s between 0.2 s ramps, read only): every channel, zstd
+    chunks, Foxglove's protobuf messages."""
+    from tools.cli import main
+    path = tmp_path_factory.mktemp("run") / "run.mcap"
+    assert main(["control", "--sim", "pegs:1", "--duration", "1", "--ramp", "0.2", "--quiet",
+                 "--log", str(path)]) == 0
+    return path

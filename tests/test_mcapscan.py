@@ -7,24 +7,13 @@ from __future__ import annotations
 import json
 import math
 
-import pytest
 from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
-from tools.cli import main
 from tools.logfile import LogFile
 from tools.mcaplog import read_messages, read_metadata, records
 from tools.mcapscan import scan
-
-
-@pytest.fixture(scope="module")
-def run_log(tmp_path_factory):
-    """A short embedded run's log: every channel, zstd chunks, Foxglove's protobuf messages."""
-    path = tmp_path_factory.mktemp("scan") / "run.mcap"
-    assert main(["control", "--sim", "pegs:1", "--duration", "0.6", "--ramp", "0.2", "--quiet",
-                 "--log", str(path)]) == 0
-    return path
 
 
 def library_messages(path) -> list[tuple[str, int, bytes]]:

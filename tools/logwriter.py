@@ -27,12 +27,12 @@ finishes when the daemon does.
 
 from __future__ import annotations
 
-import os
 import pickle
 import signal
 import struct
 import sys
 
+from .background import to_background
 from .logfile import LogFile
 
 LENGTH = struct.Struct("<I")
@@ -84,20 +84,6 @@ def serve(inp, out) -> int:
         return 1
     answer(out, {"written": log.written})
     return 0
-
-
-def to_background() -> str:
-    """This process to the cores' idle time: SCHED_IDLE where there is one (Linux), else
-    nice 19. Which it got."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        return "SCHED_IDLE"
-    except (AttributeError, OSError):
-        try:
-            os.nice(19 - os.nice(0))
-        except (AttributeError, OSError):
-            return "unchanged"
-        return "nice 19"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,7 +16,7 @@ import json
 import shlex
 
 from . import control
-from .log_plot import plot_preset
+from .warm_plot import WarmPlot
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -77,11 +77,16 @@ def run(args: argparse.Namespace) -> int:
     argv += ["--json"] * args.json + ["--quiet"] * args.quiet
     run_args = control.options().parse_args(argv)
     run_args.prog = "demo"
-    code = control.run(run_args)
-    if args.plot:
-        plot_preset(args.log, args.plot)
-        if not args.json:
-            print(f"  plot: {args.plot}")
+    warm = WarmPlot() if args.plot else None  # matplotlib's import while the run goes
+    try:
+        code = control.run(run_args)
+        if args.plot:
+            warm.draw(args.log, args.plot)
+            if not args.json:
+                print(f"  plot: {args.plot}")
+    finally:
+        if warm is not None:
+            warm.close()
     if not args.json:
         print(f"  see it in Foxglove: sea log serve {shlex.quote(args.log)}   (it prints the "
               "link to open; layout: docs/foxglove-layout.json)")
