@@ -5,7 +5,10 @@
  * - end: SeaMotors.end, the motor speed over the period, the saturation flags and the winding's
  *   heat (temperature updated in place, as `+=` does);
  * - sensors: SeaMotors.sensors, what the module's electronics read (the caller hands the
- *   output arrays, one fresh set per call, as numpy's copies are).
+ *   output arrays, one fresh set per call, as numpy's copies are);
+ * - ideal_period: the substeps of IdealBackend.step (sim/backend.py) for joints none of which
+ *   is limp: the servo substep (SeaMotors.drive), the output's exact zero-order-hold step, the
+ *   back-drive (SeaMotors.backdrive), as sim/substeps.h has them for the other engines.
  *
  * Each does numpy's operations in numpy's order, so both paths give the same bits
  * (tests/test_motor_kernel.py): x ** 2 is numpy's square (x * x), and the supply's sag sums
@@ -18,7 +21,7 @@
 #include <math.h>
 #include <stdint.h>
 
-#include "substeps.h" /* need */
+#include "substeps.h" /* need, the servo substep and the back-drive */
 
 #define PW_BLOCKSIZE 128 /* numpy's pairwise summation: its block and its eight accumulators */
 
@@ -133,9 +136,57 @@ static PyObject *sensors(PyObject *self, PyObject *args)
     return result;
 }
 
+/* ideal_period(theta_o, omega_o, p00, p01, p10, p11, g0, g1, load, theta_m, sat, target,
+ *              velocity_ff, speed_limit, reach, limp, servo_rate, steps, h)
+ * `steps` substeps of h seconds; theta_o, omega_o, theta_m and sat updated in place. Each
+ * joint on its own (they do not interact), so joint by joint rather than substep by substep:
+ * the same operations on the same values as numpy's loop. */
+static PyObject *ideal_period(PyObject *self, PyObject *args)
+{
+    Py_buffer to, wo, c00, c01, c10, c11, cg0, cg1, ld, tm, sat, tg, vff, vmax, reach, limp;
+    double servo_rate, h;
+    int steps;
+    if (!PyArg_ParseTuple(args, "w*w*y*y*y*y*y*y*y*w*w*y*y*y*y*y*did", &to, &wo, &c00, &c01,
+                          &c10, &c11, &cg0, &cg1, &ld, &tm, &sat, &tg, &vff, &vmax, &reach,
+                          &limp, &servo_rate, &steps, &h))
+        return NULL;
+    Py_buffer *all[] = {&to, &wo, &c00, &c01, &c10, &c11, &cg0, &cg1, &ld, &tm, &sat, &tg, &vff,
+                        &vmax, &reach, &limp};
+    Py_ssize_t n = to.len / (Py_ssize_t)sizeof(double), nb = n * (Py_ssize_t)sizeof(double);
+    PyObject *result = NULL;
+    sea_motors m;
+    if (need(&wo, nb, "omega_o") && need(&c00, nb, "p00") && need(&c01, nb, "p01")
+            && need(&c10, nb, "p10") && need(&c11, nb, "p11") && need(&cg0, nb, "g0")
+            && need(&cg1, nb, "g1") && need(&ld, nb, "load")
+            && sea_motors_on(&m, n, &tm, &sat, &tg, &vff, &vmax, &reach, &limp, 0, servo_rate)) {
+        double *o = to.buf, *w = wo.buf;
+        const double *p00 = c00.buf, *p01 = c01.buf, *p10 = c10.buf, *p11 = c11.buf,
+                     *g0 = cg0.buf, *g1 = cg1.buf, *load = ld.buf;
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double x0 = o[i], x1 = w[i];
+            for (int s = 0; s < steps; s++) {
+                sea_drive(&m, i, x0, h);
+                double u = m.theta_m[i] + load[i];
+                double y0 = (p00[i] * x0 + p01[i] * x1) + g0[i] * u;
+                double y1 = (p10[i] * x0 + p11[i] * x1) + g1[i] * u;
+                x0 = y0;
+                x1 = y1;
+                sea_backdrive(&m, i, x0);
+            }
+            o[i] = x0;
+            w[i] = x1;
+        }
+        result = Py_NewRef(Py_None);
+    }
+    release(all, 16);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"end", end, METH_VARARGS, "SeaMotors.end's arithmetic, numpy's bits"},
     {"sensors", sensors, METH_VARARGS, "SeaMotors.sensors' arithmetic, numpy's bits"},
+    {"ideal_period", ideal_period, METH_VARARGS,
+     "IdealBackend.step's substeps without a limp joint, numpy's bits"},
     {NULL, NULL, 0, NULL},
 };
 

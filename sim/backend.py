@@ -14,6 +14,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from . import motor as motor_model
 from .motor import SeaMotors
 from .signals import Sensors
 
@@ -103,15 +104,15 @@ class IdealBackend(PhysicsBackend):
     def step(self, dt: float) -> None:
         steps = max(1, int(round(dt / self.physics_dt)))
         h = dt / steps
-        phi, gamma = self._discretisation(h)
-        p00, p01, p10, p11 = phi[:, 0, 0], phi[:, 0, 1], phi[:, 1, 0], phi[:, 1, 1]
-        g0, g1 = gamma[:, 0], gamma[:, 1]
+        p00, p01, p10, p11, g0, g1 = self._discretisation(h)
         motors = self.motors
         limp = motors.limp
         any_limp = bool(limp.any())
         load = self.external_torque / self.k
         theta_o, omega_o = self.theta_o, self.omega_o
         motors.begin()
+        if not any_limp and self._compiled_period(load, steps, h, dt):
+            return
         for _ in range(steps):
             u = motors.drive(theta_o, h) + load
             x0, x1 = theta_o, omega_o
@@ -122,6 +123,28 @@ class IdealBackend(PhysicsBackend):
         self.theta_o, self.omega_o = theta_o, omega_o
         motors.end(theta_o, dt)
         self.time += dt
+
+    def _compiled_period(self, load: np.ndarray, steps: int, h: float, dt: float) -> bool:
+        """The period's substeps in one compiled call (sim/_motor.c, the same bits as the
+        loop): for joints none of which is limp, float64 arrays of one length, contiguous.
+        False when it does not take them, having changed nothing."""
+        motors = self.motors
+        kernel = motor_model._motor
+        if kernel is None or not motors._compiled(self.theta_o, self.omega_o) \
+                or load.dtype is not np.dtype(float):
+            return False
+        theta_o, omega_o, theta_m = self.theta_o.copy(), self.omega_o.copy(), motors.theta_m.copy()
+        try:  # copies: others may hold the old arrays, as after the loop's substeps
+            kernel.ideal_period(theta_o, omega_o, *self._coefficients, load, theta_m,
+                                motors._sat, motors.target, motors.velocity_ff,
+                                motors.speed_limit, motors._reach, motors._limp,
+                                motors.servo_rate, steps, h)
+        except (BufferError, ValueError, TypeError):  # not contiguous, another length: numpy
+            return False
+        self.theta_o, self.omega_o, motors.theta_m = theta_o, omega_o, theta_m
+        motors.end(theta_o, dt)
+        self.time += dt
+        return True
 
     def _limp(self, limp, h, x0, x1, theta_o, omega_o):
         """Redo one substep for limp joints: no spring torque, I w' = -b w + tau_ext, solved
@@ -137,12 +160,16 @@ class IdealBackend(PhysicsBackend):
         return self.motors.sensors(self.theta_o, self.omega_o)
 
     # -- internals -----------------------------------------------------------------------------
-    def _discretisation(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _discretisation(self, h: float) -> tuple[np.ndarray, ...]:
+        """(p00, p01, p10, p11, g0, g1): phi's and gamma's entries for a substep of h, each a
+        contiguous (N,) array."""
         key = (h, self.k.tobytes(), self.inertia.tobytes(), self.damping.tobytes())
         if self._discretised_for != key:
-            self._phi, self._gamma = damped_joint_step(self.k, self.inertia, self.damping, h)
+            phi, gamma = damped_joint_step(self.k, self.inertia, self.damping, h)
+            self._coefficients = tuple(np.ascontiguousarray(a) for a in (
+                phi[:, 0, 0], phi[:, 0, 1], phi[:, 1, 0], phi[:, 1, 1], gamma[:, 0], gamma[:, 1]))
             self._discretised_for = key
-        return self._phi, self._gamma
+        return self._coefficients
 
 
 def damped_joint_step(k, inertia, damping, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -153,3 +153,43 @@ def test_whole_runs_are_the_same_with_the_kernel_and_without(world, monkeypatch)
     with numpy_only():
         plain = run()
     assert len(compiled[0]) > 1000 and compiled == plain
+
+
+def _ideal_run(seed: int, periods: int = 300) -> list[np.ndarray]:
+    """An ideal backend (18 joints) under random servo commands, limits that bind, loads and
+    limp spells: its state after every period."""
+    from sim.backend import IdealBackend
+    rng = np.random.default_rng(seed)
+    n = 18
+    b = IdealBackend(n, spring_k=rng.uniform(2.0, 40.0, n), inertia=rng.uniform(1e-4, 1e-3, n),
+                     damping=rng.uniform(0.01, 0.1, n))
+    out = []
+    for k in range(periods):
+        mode = (rng.random(n) > (0.3 if k % 50 > 40 else 0.0)).astype(int)  # limp spells
+        b.command(mode, rng.normal(0.0, 0.8, n), rng.normal(0.0, 2.0, n),
+                  rng.uniform(0.5, 8.0, n), rng.uniform(0.05, 3.0, n))
+        b.external_torque = rng.normal(0.0, 0.3, n) if k % 7 == 0 else np.zeros(n)
+        b.step(0.01)
+        s = b.sense()
+        out += [b.theta_o.copy(), b.omega_o.copy(), b.theta_m.copy(), b.motors.omega_m.copy(),
+                b.motors.saturated.copy(), b.motors.temperature.copy(), s.voltage.copy()]
+    return out
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_ideal_backends_compiled_period_is_numpys_bits(seed, monkeypatch):
+    """IdealBackend.step: the compiled substeps (sim/_motor.c ideal_period) and the numpy loop
+    give the same state after every period, through saturation, speed limits, loads and
+    periods with limp joints (those the loop takes)."""
+    from sim import backend
+    taken = []
+    real = backend.IdealBackend._compiled_period
+    monkeypatch.setattr(backend.IdealBackend, "_compiled_period",
+                        lambda self, *a: taken.append(real(self, *a)) or taken[-1])
+    compiled = _ideal_run(seed)
+    with numpy_only():
+        plain = _ideal_run(seed)
+    assert sum(taken[:300]) > 200 and not any(taken[300:])  # the kernel ran, then did not
+    assert len(compiled) == len(plain)
+    assert all(same(a, b) for a, b in zip(compiled, plain))
+    assert any(np.count_nonzero(a) for a in compiled[4::7])  # saturation happened

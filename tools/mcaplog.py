@@ -38,7 +38,6 @@ from mcap.writer import CompressionType, Writer
 
 from .logfile import CHUNK, CLOCK, SCENERY, SCHEMAS, LogFile
 from .mcapscan import scan
-from .protodecode import Decoder
 from .logwriter import LENGTH
 
 try:
@@ -237,6 +236,7 @@ def read_messages(path: str | Path, topics: set[str] | None = None,
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     wanted: set[int] = set()  # the channels of `topics` (or all), as they appear
+    from .protodecode import Decoder  # protobuf's descriptors: for readers only (30 ms)
     decoder = Decoder()
     start_ns = 0
     for record in scan(path, wanted.__contains__):
