@@ -30,19 +30,24 @@ from .signals import LIMP, POSITION, Sensors
 from .supervision import Supervision
 
 Send = Callable[[int, bytes], None]
+SendAll = Callable[[list[tuple[int, bytes]]], None]
 
 
 class ModuleFirmware(Supervision, Reporting, Setpoints):
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
     def __init__(self, nodes: Sequence[int], backend: PhysicsBackend, send: Send,
-                 serial_base: int = 0x5EA00000, faults=None, lockstep: bool = False) -> None:
+                 serial_base: int = 0x5EA00000, faults=None, lockstep: bool = False,
+                 send_all: SendAll | None = None) -> None:
         self.nodes = np.asarray(nodes, dtype=int)
         if len(self.nodes) != backend.n:
             raise ValueError(f"{len(self.nodes)} nodes for a backend of {backend.n} joints")
         self.n = len(self.nodes)
         self.backend = backend
         self.send = send
+        # the frames the modules send at once (FEEDBACK at a SYNC, the heartbeats due): in
+        # order, each as `send` would, in one call where the bus takes them so
+        self.send_all = send_all or self._one_by_one
         self._index_nodes()
         self._everyone = np.ones(self.n, dtype=bool)  # who hears a frame on a healthy bus
         self._everyone.flags.writeable = False
@@ -126,9 +131,8 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
             for i in due.tolist():
                 self._heartbeat(i, now)
             return
-        payload, ids, send, n = rec.tobytes(), self._heartbeat_ids, self.send, HEARTBEAT.length
-        for k, i in enumerate(due.tolist()):
-            send(ids[i], payload[n * k:n * (k + 1)])
+        payload, ids, n = rec.tobytes(), self._heartbeat_ids, HEARTBEAT.length
+        self.send_all([(ids[i], payload[n * k:n * (k + 1)]) for k, i in enumerate(due.tolist())])
 
     def _fault_frame(self, i: int, code: FaultCode, detail: int) -> None:
         self.send(FAULT.frame_id(int(self.nodes[i])),
@@ -281,6 +285,10 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
 
     def _count_invalid(self, mask: np.ndarray) -> None:
         self.frames_invalid[mask] += 1
+
+    def _one_by_one(self, frames: list[tuple[int, bytes]]) -> None:
+        for arbitration_id, data in frames:
+            self.send(arbitration_id, data)
 
     def _index_nodes(self) -> None:
         """Node id -> column, and the GROUP_POS slots built from it (again after an ID_ASSIGN)."""

@@ -100,6 +100,14 @@ class HostEnd(can.BusABC, LockstepBus):
         self.frames_answered += 1
         (self._answers if self._sending else self._queue).append(msg)
 
+    def answer_all(self, msgs: list[can.Message]) -> None:
+        """Frames from the modules, in order: `answer` for each, in one call."""
+        for tap in self.taps:
+            for msg in msgs:
+                tap(msg)
+        self.frames_answered += len(msgs)
+        (self._answers if self._sending else self._queue).extend(msgs)
+
 
 class ModuleEnd(can.BusABC):
     """The modules' end: what they send lands in the host's queue."""
@@ -111,6 +119,10 @@ class ModuleEnd(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.host.answer(msg)
+
+    def send_all(self, msgs: list[can.Message]) -> None:
+        """Several frames in order, as many `send`s would (the modules' FEEDBACK at a SYNC)."""
+        self.host.answer_all(msgs)
 
     def _recv_internal(self, timeout: float | None):
         return None, False  # frames reach the modules through deliver(), never here

@@ -32,9 +32,9 @@ class Reporting:
 
     def _send_feedback(self, sensors, heard: np.ndarray) -> None:
         payload = self._kernel.feedback(sensors) or self._feedback_payload(sensors)
-        ids, send = self._feedback_ids, self.send
-        for i in range(self.n) if heard is self._everyone else np.flatnonzero(heard).tolist():
-            send(ids[i], payload[8 * i:8 * i + 8])
+        ids = self._feedback_ids
+        self.send_all([(ids[i], payload[8 * i:8 * i + 8]) for i in (
+            range(self.n) if heard is self._everyone else np.flatnonzero(heard).tolist())])
 
     def _feedback_payload(self, sensors) -> bytes:
         """Every module's FEEDBACK payload, laid end to end, in numpy (the compiled kernel's

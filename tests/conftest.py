@@ -52,3 +52,33 @@ def run_log(tmp_path_factory):
     assert main(["control", "--sim", "pegs:1", "--duration", "1", "--ramp", "0.2", "--quiet",
                  "--log", str(path)]) == 0
     return path
+
+
+@pytest.fixture
+def module_frames(monkeypatch):
+    """`record()` returns a fresh list that gets every frame the in-process modules send from
+    then on, as (arbitration id, data), but the heartbeats, which they time on the wall clock."""
+    from sea_modules.protocol import HEARTBEAT
+    from sim import inprocess
+    lists: list[list] = [[]]
+    one, many = inprocess.HostEnd.answer, inprocess.HostEnd.answer_all
+
+    def keep(msg) -> None:
+        if not HEARTBEAT.base_id <= msg.arbitration_id <= HEARTBEAT.base_id + 0x7F:
+            lists[-1].append((msg.arbitration_id, bytes(msg.data)))
+
+    def answer(end, msg) -> None:
+        keep(msg)
+        one(end, msg)
+
+    def answer_all(end, msgs) -> None:
+        for msg in msgs:
+            keep(msg)
+        many(end, msgs)
+    monkeypatch.setattr(inprocess.HostEnd, "answer", answer)
+    monkeypatch.setattr(inprocess.HostEnd, "answer_all", answer_all)
+
+    def record() -> list:
+        lists.append([])
+        return lists[-1]
+    return record

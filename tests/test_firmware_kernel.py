@@ -139,34 +139,25 @@ TRIPS = {  # what makes modules leave the common case: (the simulator's options,
 
 @pytest.mark.parametrize("world,trip", [("pegs:1", "bus-off and reboot"),
                                         ("rocks:1", "bus-off and reboot")])
-def test_whole_runs_send_the_same_frames_compiled_or_not(world, trip, monkeypatch):
+def test_whole_runs_send_the_same_frames_compiled_or_not(world, trip, monkeypatch,
+                                                        module_frames):
     """A second of the daemon's embedded simulator in which modules trip (the numpy path
     inside a compiled run): every frame the modules send is the same, but the heartbeats,
     which the modules time on the wall clock."""
     from controller.registry import build
-    from sea_modules.protocol import FAULT, HEARTBEAT
-    from sim import inprocess
     from tools.daemon.embedded import Embedded
     from tools.daemon.session import Session, run_session
     options, registers = TRIPS[trip]
 
     def frames(compiled: bool) -> tuple[list, str]:
         monkeypatch.setattr(firmware_kernel, "available", lambda: compiled)
-        seen: list = []
-        real = inprocess.HostEnd.answer
-
-        def tap(end, msg):
-            if not HEARTBEAT.base_id <= msg.arbitration_id <= HEARTBEAT.base_id + 0x7F:
-                seen.append((msg.arbitration_id, bytes(msg.data)))
-            real(end, msg)
-        monkeypatch.setattr(inprocess.HostEnd, "answer", tap)
+        seen = module_frames()
         try:
             ended = repr(run_session(Session(build("three-windows"), duration=1.0, ramp=0.5,
                                              sim=Embedded(world, **options),
                                              registers=registers))["loop"]["reason"])
         except Exception as exc:  # a run the trip stops may end in an error: the same one
             ended = repr(exc)
-        monkeypatch.setattr(inprocess.HostEnd, "answer", real)
         return seen, ended
     (compiled, ended), (plain, plain_ended) = frames(True), frames(False)
     assert len(compiled) > 100 and compiled == plain and ended == plain_ended

@@ -126,27 +126,17 @@ def test_what_the_kernel_cannot_read_goes_to_numpy():
 
 
 @pytest.mark.parametrize("world", ["pegs:1", "rocks:1"])
-def test_whole_runs_are_the_same_with_the_kernel_and_without(world, monkeypatch):
+def test_whole_runs_are_the_same_with_the_kernel_and_without(world, module_frames):
     """Two seconds of the daemon's embedded simulator: the same frames from the modules (the
     sensors they sample, the heat they report) and the same progress of the body."""
     from controller.registry import build
-    from sea_modules.protocol import HEARTBEAT
-    from sim import inprocess
     from tools.daemon.embedded import Embedded
     from tools.daemon.session import Session, run_session
-    real = inprocess.HostEnd.answer
 
     def run() -> tuple[list, list]:
-        seen: list = []
-
-        def tap(end, msg):
-            if not HEARTBEAT.base_id <= msg.arbitration_id <= HEARTBEAT.base_id + 0x7F:
-                seen.append((msg.arbitration_id, bytes(msg.data)))  # heartbeats: wall-clocked
-            real(end, msg)
-        monkeypatch.setattr(inprocess.HostEnd, "answer", tap)
+        seen = module_frames()  # heartbeats left out: the modules time them on the wall clock
         summary = run_session(Session(build("three-windows"), duration=2.0, ramp=0.5,
                                       sim=Embedded(world)))
-        monkeypatch.setattr(inprocess.HostEnd, "answer", real)
         assert summary["exit"] == 0, summary["reason"]
         return seen, [summary[k] for k in ("displacement_m", "path_length_m", "progress_m")]
     compiled = run()
