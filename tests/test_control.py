@@ -395,7 +395,7 @@ def test_the_log_backlog_is_bounded_and_loses_nothing(tmp_path):
 
 
 @pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="SCHED_IDLE is Linux's")
-def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path):
+def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path, monkeypatch):
     """`background=True` (the session's for a lockstep run): the writer process runs at
     SCHED_IDLE, and a producer that outruns it still gets every message into the file.
     Without it the writer keeps the caller's policy (a realtime run's)."""
@@ -411,6 +411,48 @@ def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path)
         log.close()
         assert sum(1 for _ in read_messages(path, {"/joints"})) == 5000
     assert policies == {True: os.SCHED_IDLE, False: os.sched_getscheduler(0)}
+    monkeypatch.setenv("SEA_LOG_BACKGROUND", "0")  # the user's way out
+    log = McapLog(tmp_path / "fg.mcap", background=True)
+    log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "y"})
+    log.flush()
+    assert not log.background and os.sched_getscheduler(log._proc.pid) == os.sched_getscheduler(0)
+    log.close()
+
+
+@pytest.mark.skipif(not os.path.exists(f"/proc/{os.getpid()}/stat"), reason="needs /proc")
+def test_a_background_writer_is_waited_for_while_it_works_not_when_it_hangs(tmp_path,
+                                                                              monkeypatch):
+    """A background writer that other load leaves little CPU answers late: while its CPU time
+    grows the log waits past ANSWER_WITHIN; a silent one, or a late one in the foreground,
+    is an error. Real processes stand in for the writer: one that computes for a second
+    before it answers, one that sleeps."""
+    import pickle
+    from tools import mcaplog
+    monkeypatch.setattr(mcaplog, "ANSWER_WITHIN", 0.2)
+    answer = pickle.dumps({"written": 7})
+    busy = ("import sys, time\nend = time.process_time() + 1.0\n"
+            "while time.process_time() < end: pass\n"
+            f"sys.stdout.buffer.write({answer!r}); sys.stdout.flush()")
+    asleep = "import time; time.sleep(30)"
+    outcomes = {}
+    for name, code, background in (("busy, background", busy, True),
+                                   ("busy, foreground", busy, False),
+                                   ("asleep, background", asleep, True)):
+        log = object.__new__(mcaplog.McapLog)
+        log.path, log.background = tmp_path / "x.mcap", background
+        log._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE)
+        try:
+            outcomes[name] = log._answer()
+        except RuntimeError as exc:
+            outcomes[name] = str(exc)
+        finally:
+            if log._proc.poll() is None:
+                log._proc.kill()
+            log._proc.wait()
+    assert outcomes["busy, background"] == {"written": 7}
+    assert "did not answer within 0.2 s" in outcomes["busy, foreground"]
+    assert "did not answer within 0.2 s" in outcomes["asleep, background"]
 
 
 def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):

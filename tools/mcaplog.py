@@ -58,7 +58,7 @@ MAGIC = b"\x89MCAP0\r\n"  # an MCAP file starts with it, and a finished one ends
 class McapLog:
     """A run log being written. `write` is cheap; `close` finishes the file and raises if the
     writer failed. `background`: the writer process takes only the cores' idle time (a
-    lockstep run's log; tools.logwriter says why)."""
+    lockstep run's log; tools.logwriter says why), unless SEA_LOG_BACKGROUND=0 is set."""
 
     def __init__(self, path: str | Path | None, metadata: dict[str, dict[str, str]] | None = None,
                  process: bool = True, live: tuple[str, int] | None = None,
@@ -71,6 +71,7 @@ class McapLog:
         self._batch_start = 0.0
         self._proc = None
         self._ready = False
+        self.background = background and os.environ.get("SEA_LOG_BACKGROUND", "1") != "0"
         options = {"can_frames": can_frames, "command_socket": command_socket}
         self._inline = None if process else LogFile(self.path, metadata, live, **options)
         if not process:
@@ -80,7 +81,7 @@ class McapLog:
             # is read at the first hand-over
             # background: a lockstep run's writer takes the cores' idle time (tools.logwriter)
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "tools.logwriter", *["--background"] * background],
+                [sys.executable, "-m", "tools.logwriter", *["--background"] * self.background],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE)
             try:
                 fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
@@ -147,11 +148,18 @@ class McapLog:
             self._failed()
 
     def _answer(self) -> dict:
-        """The writer's next answer; a writer that died, failed or went silent is an error."""
+        """The writer's next answer; a writer that died, failed or went silent is an error.
+        A background writer that has not answered but is still at work (its CPU time grows:
+        other load on the machine leaves it little) is waited for."""
         # (Windows' select takes sockets only: there the read just blocks)
-        if os.name != "nt" and not select.select([self._proc.stdout], [], [], ANSWER_WITHIN)[0]:
-            self._proc.kill()
-            self._failed(f"the log writer did not answer within {ANSWER_WITHIN:g} s")
+        worked = _cpu_time(self._proc.pid)
+        while os.name != "nt" and not select.select([self._proc.stdout], [], [],
+                                                    ANSWER_WITHIN)[0]:
+            before, worked = worked, _cpu_time(self._proc.pid)
+            if not (self.background and self._proc.poll() is None and before is not None
+                    and worked is not None and worked > before):
+                self._proc.kill()
+                self._failed(f"the log writer did not answer within {ANSWER_WITHIN:g} s")
         try:
             answer = pickle.load(self._proc.stdout)
         except (EOFError, pickle.UnpicklingError):
@@ -187,6 +195,16 @@ class McapLog:
             self._answer()
         self._answer()  # {"written": N}
         self._proc.wait()
+
+
+def _cpu_time(pid: int) -> int | None:
+    """A process's CPU time so far, in clock ticks (Linux's /proc); None where unknown."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15)
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def records(path: str | Path):
