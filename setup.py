@@ -4,7 +4,8 @@ arithmetic, three C calls instead of some sixty numpy calls on arrays of 18:
 - sim/planar/_substeps.c: the planar snake (the motors, the springs, Chipmunk, the contacts);
 - sim/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step);
 - sim/_firmware.c: supervision, FEEDBACK encoding and servo commands (sim/firmware_kernel.py);
-- sim/_motor.c: the motor model's end of a period and its sensors (sim/motor.py).
+- sim/_motor.c: the motor model's end of a period and its sensors (sim/motor.py), and the
+  ideal joints' period (sim/backend.py).
 The substep loops share the motor model (sim/substeps.h) and call the engines' own libraries
 through function addresses, so no engine headers or libraries are needed to build them.
 

@@ -104,14 +104,15 @@ class IdealBackend(PhysicsBackend):
     def step(self, dt: float) -> None:
         steps = max(1, int(round(dt / self.physics_dt)))
         h = dt / steps
-        p00, p01, p10, p11, g0, g1 = self._discretisation(h)
+        coefficients = self._discretisation(h)
+        p00, p01, p10, p11, g0, g1 = coefficients
         motors = self.motors
         limp = motors.limp
         any_limp = bool(limp.any())
         load = self.external_torque / self.k
         theta_o, omega_o = self.theta_o, self.omega_o
         motors.begin()
-        if not any_limp and self._compiled_period(load, steps, h, dt):
+        if not any_limp and self._compiled_period(coefficients, load, steps, h, dt):
             return
         for _ in range(steps):
             u = motors.drive(theta_o, h) + load
@@ -124,7 +125,8 @@ class IdealBackend(PhysicsBackend):
         motors.end(theta_o, dt)
         self.time += dt
 
-    def _compiled_period(self, load: np.ndarray, steps: int, h: float, dt: float) -> bool:
+    def _compiled_period(self, coefficients: tuple, load: np.ndarray, steps: int, h: float,
+                         dt: float) -> bool:
         """The period's substeps in one compiled call (sim/_motor.c, the same bits as the
         loop): for joints none of which is limp, float64 arrays of one length, contiguous.
         False when it does not take them, having changed nothing."""
@@ -135,7 +137,7 @@ class IdealBackend(PhysicsBackend):
             return False
         theta_o, omega_o, theta_m = self.theta_o.copy(), self.omega_o.copy(), motors.theta_m.copy()
         try:  # copies: others may hold the old arrays, as after the loop's substeps
-            kernel.ideal_period(theta_o, omega_o, *self._coefficients, load, theta_m,
+            kernel.ideal_period(theta_o, omega_o, *coefficients, load, theta_m,
                                 motors._sat, motors.target, motors.velocity_ff,
                                 motors.speed_limit, motors._reach, motors._limp,
                                 motors.servo_rate, steps, h)

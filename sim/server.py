@@ -55,7 +55,8 @@ class SimulatedModules:
         self.firmware = ModuleFirmware(nodes, self.backend,
                                        self.faults.send if self.faults else self._send,
                                        faults=self.faults, lockstep=mode == "lockstep",
-                                       send_all=None if self.faults else self._send_all)
+                                       send_all=None if self.faults or not hasattr(
+                                           bus, "send_all") else self._send_all)
         self.frames_sent = 0
         self.send_errors = 0
         self._stop = threading.Event()
@@ -81,14 +82,10 @@ class SimulatedModules:
             self.send_errors += 1  # a real module's frame would be lost too
 
     def _send_all(self, frames: list[tuple[int, bytes]]) -> None:
-        """Frames in order, in one call on a bus that takes a batch (the in-process bus's
-        modules' end: `send_all`), else one by one."""
-        send_all = getattr(self.bus, "send_all", None)
-        if send_all is None:
-            for arbitration_id, data in frames:
-                self._send(arbitration_id, data)
-            return
-        send_all([can.Message(arbitration_id=a, data=d, is_extended_id=False) for a, d in frames])
+        """Frames in order, in one call, on a bus that takes a batch (the in-process bus's
+        modules' end: `send_all`); on any other the firmware sends them one by one."""
+        self.bus.send_all([can.Message(arbitration_id=a, data=d, is_extended_id=False)
+                           for a, d in frames])
         self.frames_sent += len(frames)
 
     def module_time(self) -> float:

@@ -152,7 +152,7 @@ class McapLog:
         A background writer that has not answered but is still at work (its CPU time grows:
         other load on the machine leaves it little) is waited for."""
         # (Windows' select takes sockets only: there the read just blocks)
-        worked = _cpu_time(self._proc.pid)
+        worked = _cpu_time(self._proc.pid) if self.background else None
         while os.name != "nt" and not select.select([self._proc.stdout], [], [],
                                                     ANSWER_WITHIN)[0]:
             before, worked = worked, _cpu_time(self._proc.pid)
