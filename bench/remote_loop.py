@@ -1,14 +1,20 @@
 """Benchmark of the realtime loop across processes without SocketCAN (issue 15).
 
-    python bench/remote_loop.py [--seconds 60] [--rates 100 200] [--world ideal] [--json]
+    python bench/remote_loop.py [--seconds 60] [--rates 100 200] [--world ideal]
+                                [--transports remote cannelloni] [--json]
 
-For each rate: `sea bus hub` on 127.0.0.1, `sea sim --mode realtime` serving the modules
-through it, and `sea control --bus remote:... --realtime` for `--seconds` of control, each its
-own process, as the README's recipe runs them. Reported: the rate the loop kept (control
-cycles over the control time), lateness p99, periods skipped, module-cycles without feedback,
-and whether a module was lost (the run's reason). The baseline, measured in the same
-invocation at the same rate: `sea control --sim WORLD --realtime`, the loop on the embedded
-simulator in one process.
+For each rate and transport, `sea sim --mode realtime` serving the modules and `sea control
+--realtime` for `--seconds` of control, each its own process, as docs/daemon.md's recipes run
+them:
+- remote: through `sea bus hub` (python-can-remote's websocket hub) on 127.0.0.1, a third
+  process (`--bus remote:ws://...`);
+- cannelloni: `sea sim --bus cannelloni-server:127.0.0.1:0` and `sea control --bus
+  cannelloni:...`, cannelloni's TCP stream straight between the two.
+
+Reported: the rate the loop kept (control cycles over the control time), lateness p99, periods
+skipped, module-cycles without feedback, the round trip (execution p50), and whether a module
+was lost (the run's reason). The baseline, measured in the same invocation at the same rate:
+`sea control --sim WORLD --realtime`, the loop on the embedded simulator in one process.
 """
 
 from __future__ import annotations
@@ -50,6 +56,33 @@ def _control(args: list[str], seconds: float, rate: float) -> dict:
             "lost": s["reason"].startswith("lost")}
 
 
+def _serve(bus: str, rate: float, world: str) -> tuple[subprocess.Popen, str]:
+    """`sea sim` serving on `bus`, started, and the first line it printed."""
+    where = [] if world == "ideal" else ["--world", world]  # ideal: sea sim's default
+    sim = subprocess.Popen([*SEA, "sim", "--bus", bus, "--mode", "realtime", "--rate",
+                            str(rate), *where], stdout=subprocess.PIPE,
+                           stderr=subprocess.DEVNULL, text=True)
+    return sim, sim.stdout.readline()  # "serving 18 modules ...": once they have booted
+
+
+def _stop(*procs: subprocess.Popen | None) -> None:
+    for p in procs:
+        if p is not None:
+            p.terminate()
+            p.wait(timeout=10)
+
+
+def cannelloni(rate: float, seconds: float, world: str) -> dict:
+    """`sea sim` as a cannelloni TCP server, `sea control` its client: two processes."""
+    sim, ready = _serve("cannelloni-server:127.0.0.1:0", rate, world)
+    try:
+        if "--bus cannelloni:" not in ready:
+            raise RuntimeError(f"sea sim did not start: {ready!r}")
+        return _control(["--bus", ready.split("--bus ")[1].split(")")[0]], seconds, rate)
+    finally:
+        _stop(sim)
+
+
 def remote(rate: float, seconds: float, world: str) -> dict:
     """The three processes of the README's hub recipe, realtime."""
     port = _free_port()
@@ -59,17 +92,13 @@ def remote(rate: float, seconds: float, world: str) -> dict:
     sim = None
     try:
         hub.stdout.readline()  # "serving ...": it listens
-        where = [] if world == "ideal" else ["--world", world]  # ideal: sea sim's default
-        sim = subprocess.Popen([*SEA, "sim", "--bus", spec, "--mode", "realtime", "--rate",
-                                str(rate), *where], stdout=subprocess.PIPE,
-                               stderr=subprocess.DEVNULL, text=True)
-        sim.stdout.readline()  # "serving 18 modules ...": printed once they have booted
+        sim, _ = _serve(spec, rate, world)
         return _control(["--bus", spec], seconds, rate)
     finally:
-        for p in (sim, hub):
-            if p is not None:
-                p.terminate()
-                p.wait(timeout=10)
+        _stop(sim, hub)
+
+
+TRANSPORTS = {"remote": remote, "cannelloni": cannelloni}
 
 
 def main() -> None:
@@ -78,26 +107,30 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0, help="seconds of control per run")
     ap.add_argument("--rates", type=float, nargs="+", default=[100.0, 200.0])
     ap.add_argument("--world", default="ideal", help="the simulated modules' world")
+    ap.add_argument("--transports", nargs="+", choices=sorted(TRANSPORTS),
+                    default=["remote", "cannelloni"])
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     out = {"machine": f"{platform.python_implementation()} {platform.python_version()}",
            "seconds": args.seconds, "world": args.world, "runs": {}}
     for rate in args.rates:
         t0 = time.perf_counter()
-        out["runs"][str(rate)] = {
-            "embedded": _control(["--sim", args.world], args.seconds, rate),
-            "remote": remote(rate, args.seconds, args.world),
-            "bench_wall_s": round(time.perf_counter() - t0, 1)}
+        run = {"embedded": _control(["--sim", args.world], args.seconds, rate)}
+        for name in args.transports:
+            run[name] = TRANSPORTS[name](rate, args.seconds, args.world)
+        run["bench_wall_s"] = round(time.perf_counter() - t0, 1)
+        out["runs"][str(rate)] = run
     if args.json:
         print(json.dumps(out, indent=2))
         return
-    print(f"realtime loop across processes (hub, sea sim, sea control), world {args.world}, "
+    print(f"realtime loop across processes (sea sim, sea control), world {args.world}, "
           f"{args.seconds:g} s of control ({out['machine']})")
     for rate, r in out["runs"].items():
-        for kind in ("embedded", "remote"):
+        for kind in ("embedded", *args.transports):
             x = r[kind]
-            print(f"  {float(rate):5.0f} Hz {kind:8s}: kept {x['kept_rate_hz']:.1f} Hz, lateness "
-                  f"p99 {x['lateness_us_p99']:.0f} us, {x['overruns']} periods skipped, "
+            print(f"  {float(rate):5.0f} Hz {kind:10s}: kept {x['kept_rate_hz']:.1f} Hz, lateness "
+                  f"p99 {x['lateness_us_p99']:.0f} us, round trip p50 "
+                  f"{x['execution_us_p50'] / 1000:.2f} ms, {x['overruns']} periods skipped, "
                   f"{x['missing_feedback']} of {x['module_cycles']} feedbacks missing, "
                   f"{'LOST' if x['lost'] else 'no module lost'} (exit {x['exit']})")
 

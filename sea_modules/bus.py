@@ -3,6 +3,9 @@
     virtual:NAME                 python-can's in-process virtual bus (tests, embedded simulator)
     socketcan:IFACE              Linux SocketCAN (vcan0, can0)
     remote:ws://127.0.0.1:PORT   a python-can-remote hub, across processes
+    cannelloni:HOST:PORT         a cannelloni TCP server: `sea sim` (below), or the cannelloni
+                                 daemon bridging a real interface (sea_modules.cannelloni)
+    cannelloni-server:HOST:PORT  serve cannelloni's TCP stream there (`sea sim`'s side)
     INTERFACE:CHANNEL            any other python-can interface, e.g. pcan:PCAN_USBBUS1
 """
 
@@ -15,6 +18,9 @@ from urllib.parse import urlsplit
 
 import can
 
+from .cannelloni import CannelloniClient, CannelloniServer, parse_address
+
+_CANNELLONI = {"cannelloni": CannelloniClient, "cannelloni-server": CannelloniServer}
 _IFACE = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # Linux IFNAMSIZ is 16 with the NUL
 
 
@@ -29,6 +35,9 @@ _HINTS = {
     "socketcan": "on a Linux host: modprobe vcan; ip link add vcan0 type vcan; ip link set vcan0 "
                  "up (or bring up can0: ip link set can0 up type can bitrate 1000000)",
     "remote": "is a hub running there? start one with `sea bus hub --port PORT`",
+    "cannelloni": "is a cannelloni TCP server listening there? `sea sim --bus "
+                  "cannelloni-server:HOST:PORT` is one, and so is `cannelloni -C s -l PORT`",
+    "cannelloni-server": "is the address this machine's, and the port free?",
     "pcan": "install PEAK's PCAN-Basic library (libpcanbasic) and plug the adapter in",
     "kvaser": "install Kvaser's CANlib (linuxcan) and plug the adapter in",
     "vector": "install Vector's XL driver library",
@@ -74,10 +83,16 @@ def parse_bus_spec(spec: str) -> BusSpec:
             raise ValueError(f"bad bus spec {spec!r}: remote needs an explicit port")
         path = url.path or "/"
         return BusSpec("remote", f"{url.scheme}://{url.hostname}:{port}{path}")
+    if interface in _CANNELLONI:
+        try:
+            host, port = parse_address(channel, server=interface == "cannelloni-server")
+        except ValueError as exc:
+            raise ValueError(f"bad bus spec {spec!r}: {exc}") from None
+        return BusSpec(interface, f"[{host}]:{port}" if ":" in host else f"{host}:{port}")
     if interface == "socketcan" and not _IFACE.match(channel):
         raise ValueError(f"bad bus spec {spec!r}: {channel!r} is not a network interface name")
     if interface not in can.VALID_INTERFACES:
-        known = ", ".join(sorted(can.VALID_INTERFACES))
+        known = ", ".join(sorted(can.VALID_INTERFACES | set(_CANNELLONI)))
         raise ValueError(f"bad bus spec {spec!r}: unknown interface {interface!r} (known: {known})")
     return BusSpec(interface, channel)
 
@@ -96,6 +111,8 @@ def open_bus(spec: str, **kwargs) -> can.BusABC:
     if parsed.interface == "virtual":
         kwargs.setdefault("receive_own_messages", False)
     try:
+        if parsed.interface in _CANNELLONI:
+            return _CANNELLONI[parsed.interface](parsed.channel, **kwargs)
         return can.Bus(interface=parsed.interface, channel=parsed.channel, **kwargs)
     except Exception as exc:  # each interface fails its own way: OSError, CanError, and
         #   python-can's kvaser a NameError when CANlib is missing

@@ -82,3 +82,4 @@ def module_frames(monkeypatch):
         lists.append([])
         return lists[-1]
     return record
+

@@ -406,7 +406,8 @@ def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path,
         log = McapLog(path, background=background)
         for k in range(5000):
             log.write("/joints", k * 0.01, {"setpoint": [k * 1e-3] * 18})
-        log.flush()  # the writer has answered "ready": it set its policy before that
+        log.flush()
+        log.wait_ready()  # the writer has answered "ready": it set its policy before that
         policies[background] = os.sched_getscheduler(log._proc.pid)
         log.close()
         assert sum(1 for _ in read_messages(path, {"/joints"})) == 5000
@@ -414,7 +415,7 @@ def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path,
     monkeypatch.setenv("SEA_LOG_BACKGROUND", "0")  # the user's way out
     log = McapLog(tmp_path / "fg.mcap", background=True)
     log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "y"})
-    log.flush()
+    log.wait_ready()
     assert not log.background and os.sched_getscheduler(log._proc.pid) == os.sched_getscheduler(0)
     log.close()
 

@@ -158,37 +158,45 @@ def test_a_log_that_is_not_one_is_refused_by_every_reader(tmp_path):
     assert not (tmp_path / "out.mcap").exists()
 
 
-def _readme_recipe() -> str:
+def _readme_recipe(name: str) -> str:
     text = (ROOT / "README.md").read_text()
-    block = re.search(r"<!-- hub recipe -->\n(.*?)<!-- end hub recipe -->", text, re.S)
-    assert block, "the README's hub recipe is marked <!-- hub recipe --> ... <!-- end ... -->"
+    block = re.search(rf"<!-- {name} recipe -->\n(.*?)<!-- end {name} recipe -->", text, re.S)
+    assert block, f"the README's {name} recipe is marked <!-- {name} recipe --> ... <!-- end ... -->"
     lines = [ln.strip() for ln in block.group(1).splitlines()]
     return "\n".join(ln for ln in lines if ln and not ln.startswith("```"))
 
 
-def test_the_readme_hub_recipe_runs_word_for_word(tmp_path):
-    """The recipe names a fixed port, as a user would type it: suites side by side take turns
+@pytest.mark.parametrize("name, client, said, log", [
+    ("hub", "sea control --bus remote:", ("18 module(s)", "lockstep"), "hub-run.mcap"),
+    ("cannelloni", "sea control --bus cannelloni:", ("serving 18 modules", "realtime"),
+     "tcp-run.mcap"),
+])
+def test_the_readme_recipes_across_processes_run_word_for_word(tmp_path, name, client, said,
+                                                                log):
+    """Each recipe names a fixed port, as a user would type it: suites side by side take turns
     on it through a lock file."""
-    recipe = _readme_recipe()
-    assert "sea control --bus remote:" in recipe and "--lockstep" not in recipe
+    recipe = _readme_recipe(name)
+    assert client in recipe and "--lockstep" not in recipe
     bin_dir = tmp_path / "bin"
     bin_dir.mkdir()
     (bin_dir / "sea").write_text(f"#!/bin/sh\nexec {sys.executable} -m tools.cli \"$@\"\n")
     (bin_dir / "sea").chmod(0o755)
     env = {**os.environ, "PYTHONPATH": str(ROOT), "PATH": f"{bin_dir}:{os.environ['PATH']}"}
-    with open("/tmp/shape-compliance-hub-recipe.lock", "w") as lock:
+    with open(f"/tmp/shape-compliance-{name}-recipe.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         shell = subprocess.Popen(["bash", "-e", "-c", recipe], cwd=tmp_path, env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                  start_new_session=True)
         try:
             out, err = shell.communicate(timeout=120)
-        finally:
-            if shell.poll() is None:
+        finally:  # the whole session: a step that failed leaves the recipe's `kill` unrun
+            try:
                 os.killpg(shell.pid, signal.SIGKILL)
-    assert shell.returncode == 0, err
-    assert "18 module(s)" in out and "finished after" in out and "lockstep" in out
-    assert (tmp_path / "hub-run.mcap").exists()
+            except ProcessLookupError:
+                pass
+    assert shell.returncode == 0, out + err
+    assert "finished after" in out and all(words in out for words in said), out
+    assert (tmp_path / log).exists()
 
 
 def test_every_option_has_help_and_every_command_a_description():

@@ -16,6 +16,8 @@ import pytest
 
 from sea_modules import ModuleGroup, State, Status
 
+from across import realtime_across
+
 
 def free_port() -> int:
     with socket.socket() as s:
@@ -154,21 +156,6 @@ def test_the_realtime_loop_holds_100_hz_across_processes(hub):
     transport, measured by bench/remote_loop.py and recorded in BENCHMARKS.md, not asserted
     here: on this VM they ranged from 306 to 350 of 350 cycles, and from 0 to 5.1 % of the
     feedback late, between runs of the same code (2026-12-17)."""
-    sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus", hub, "--mode",
-                            "realtime"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
-    try:
-        assert "serving" in sim.stdout.readline()  # said once the modules have booted
-        # the VM's stalls (docs/daemon.md, "This VM stalls") must not trip the modules: the
-        # watchdog and lost-after of the project's other realtime tests
-        done = sea("control", "--bus", hub, "--realtime", "--rate", "100", "--duration", "3",
-                   "--ramp", "0.5", "--json", "--quiet", "--max-overrun-fraction", "0.5",
-                   "--watchdog-ms", "1000", "--lost-after", "50")
-    finally:
-        sim.send_signal(signal.SIGINT)
-        sim.wait(10)
-    summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert done.returncode == 0 and summary["reason"] == "finished", \
-        (summary["reason"], summary["loop"], done.stderr)
-    assert summary["mode"] == "realtime" and summary["loop"]["cycles"] >= 175  # of 350
+    summary = realtime_across(hub, lambda _: hub, 100.0)
+    assert summary["loop"]["cycles"] >= 175  # of 350
     assert summary["loop"]["missing_feedback"] < 0.5 * summary["loop"]["module_cycles"]

@@ -202,6 +202,21 @@ def test_the_hub_listens_on_loopback_only_unless_asked():
     assert "ws://127.0.0.1:" in proc.stdout.read()
 
 
+def test_sea_sim_serves_cannelloni_on_the_address_given_only():
+    """The recipes' `cannelloni-server:127.0.0.1:...` listens on loopback and nowhere else."""
+    proc = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus",
+                             "cannelloni-server:127.0.0.1:0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        ready = proc.stdout.readline()
+        port = int(ready.split("cannelloni-server:127.0.0.1:")[1].split(" ")[0])
+        assert _listening(port) == ["0100007F"], ready  # 127.0.0.1, and nothing else
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    assert proc.returncode == 0, proc.stderr.read()
+
+
 def test_no_source_file_binds_every_interface_by_default():
     """The audit of docs/safety.md, kept true: no code of ours names the any-address."""
     root = Path(__file__).resolve().parents[1]

@@ -137,8 +137,21 @@ class McapLog:
         batch, self._batch = self._batch, []
         self._send(pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL))
         self.written += sum(1 for item in batch if item[0] in SCHEMAS)
-        if not self._ready:
+        if not self._ready and self._answered():
+            self.wait_ready()
+
+    def wait_ready(self) -> None:
+        """Wait until the writer has opened the file and set its priority (raises what it
+        failed with). Hand-overs do not wait for it."""
+        if self._proc is not None and not self._ready:
             self._ready = "ready" in self._answer()
+
+    def _answered(self) -> bool:
+        """Whether the writer's answer is there to read now. A realtime loop's first hand-over
+        comes while the writer may still be importing (about 0.1 s): it is not waited for, as
+        that would stall the loop past the modules' watchdog; a later hand-over or `close`
+        reads it. (Windows' select takes no pipes: there it is waited for.)"""
+        return os.name == "nt" or bool(select.select([self._proc.stdout], [], [], 0)[0])
 
     def _send(self, payload: bytes) -> None:
         try:

@@ -41,11 +41,7 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
     def __init__(self, bus: can.BusABC | str, nodes: Iterable[int], *,
                  feedback_timeout: float = 0.01, config_timeout: float = 0.2,
                  config_retries: int = 2) -> None:
-        self.nodes = tuple(int(n) for n in nodes)
-        if not self.nodes or len(set(self.nodes)) != len(self.nodes):
-            raise ValueError(f"nodes must be distinct and non-empty, got {self.nodes}")
-        if not all(1 <= n <= MAX_NODE for n in self.nodes):
-            raise ValueError(f"node ids must be 1..{MAX_NODE}, got {self.nodes}")
+        self.nodes = _node_ids(nodes)
         self._own_bus = isinstance(bus, str)
         self.bus = open_bus(bus) if isinstance(bus, str) else bus
         self.feedback_timeout = feedback_timeout
@@ -54,6 +50,7 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
             raise ValueError(f"config_retries must be 0 or more, got {config_retries}")
         self.config_retries = config_retries  # a lost CONFIG_RSP is asked for again
         self._synchronous = isinstance(self.bus, LockstepBus)
+        self._send_batch = getattr(self.bus, "send_all", None)  # several frames, one write
         # frames an earlier reader took from a synchronous bus: ours are counted from here
         self._read_before = self.bus.frames_read if self._synchronous else 0
         self._settle_at: int | None = None  # _reads once all of a SYNC's answers are in
@@ -138,3 +135,13 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
         """A snapshot of the host-side counters."""
         with self._lock:
             return self._counters.copy()
+
+
+def _node_ids(nodes: Iterable[int]) -> tuple[int, ...]:
+    """The node ids, checked: distinct, non-empty, each 1..MAX_NODE."""
+    ids = tuple(int(n) for n in nodes)
+    if not ids or len(set(ids)) != len(ids):
+        raise ValueError(f"nodes must be distinct and non-empty, got {ids}")
+    if not all(1 <= n <= MAX_NODE for n in ids):
+        raise ValueError(f"node ids must be 1..{MAX_NODE}, got {ids}")
+    return ids

@@ -157,10 +157,19 @@ class Receiver:
         return self._send_frames([(arbitration_id, data)], strict)
 
     def _send_frames(self, frames: list[tuple[int, bytes]], strict: bool = True) -> bool:
-        """Send frames in order under one lock. A failure is counted; with `strict` it raises
-        DriverError, otherwise the rest are still sent and False is returned."""
+        """Send frames in order under one lock (in one write, on a bus with `send_all`). A
+        failure is counted; with `strict` it raises DriverError, otherwise the rest are still
+        sent and False is returned (a batch fails as a whole)."""
         sent, failed, error = 0, 0, None
         with self._send_lock:
+            if self._send_batch is not None and len(frames) > 1:
+                try:
+                    self._send_batch([can.Message(arbitration_id=a, data=d, is_extended_id=False)
+                                      for a, d in frames])
+                    sent, frames = len(frames), ()
+                except can.CanError as exc:  # none of them is known to have gone
+                    self.last_bus_error = error = exc
+                    failed, frames, raise_id = len(frames), (), frames[0][0]
             for arbitration_id, data in frames:
                 try:
                     self.bus.send(can.Message(arbitration_id=arbitration_id, data=data,

@@ -57,7 +57,8 @@ def options() -> argparse.ArgumentParser:
     """`sea control`'s options, as a parent parser (`sea demo` parses its run with it)."""
     p = argparse.ArgumentParser(add_help=False)
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--bus", help="modules on this bus: socketcan:can0, remote:ws://127.0.0.1:P")
+    where.add_argument("--bus", help="modules on this bus: socketcan:can0, remote:ws://127.0.0.1:P, "
+                       "cannelloni:127.0.0.1:P")
     where.add_argument("--sim", metavar="WORLD",
                        help="the embedded simulator's world: " + worlds.describe())
     p.add_argument("--robot", choices=sorted(DEFAULT_CONTROLLER), default="snake18",

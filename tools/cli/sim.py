@@ -10,6 +10,7 @@ import sys
 import threading
 
 from sea_modules.bus import open_bus
+from sea_modules.cannelloni import CannelloniServer
 from sea_modules.protocol import MAX_NODE
 from sim.faults import parse_fault
 from sim import worlds
@@ -29,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("sim", help="serve simulated SEA modules on a bus",
                        description=__doc__)
     p.add_argument("--bus", required=True,
-                   help="bus spec: virtual:NAME, socketcan:vcan0, remote:ws://127.0.0.1:PORT")
+                   help="bus spec: virtual:NAME, socketcan:vcan0, remote:ws://127.0.0.1:PORT, "
+                   "cannelloni-server:127.0.0.1:PORT (0: any free port)")
     p.add_argument("--robot", choices=sorted(ROBOTS), default="snake18",
                    help="the robot to simulate (default snake18)")
     p.add_argument("--mode", choices=MODES, default="lockstep",
@@ -109,9 +111,15 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.set())
     nodes = sim.nodes
 
+    where = args.bus
+    if isinstance(bus, CannelloniServer):  # the port it took (0 asks for any free one)
+        host = f"[{bus.host}]" if ":" in bus.host else bus.host
+        where = (f"cannelloni-server:{host}:{bus.port} (clients: --bus "
+                 f"cannelloni:{host}:{bus.port})")
+
     def serving() -> None:  # once the modules have booted: a client may start at once
         print(f"sea sim: serving {len(nodes)} modules ({args.robot}, nodes {nodes.start}-"
-              f"{nodes.stop - 1}) on {args.bus}, {args.mode} at {args.rate:g} Hz", flush=True)
+              f"{nodes.stop - 1}) on {where}, {args.mode} at {args.rate:g} Hz", flush=True)
     feed = _live_feed(args, sim)
     try:
         sim.run(stop, on_booted=serving, on_step=feed)
