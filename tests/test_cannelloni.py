@@ -273,3 +273,34 @@ def test_a_server_gone_mid_run_stops_the_driver_with_a_clear_error(server):
                     time.sleep(0.01)
     finally:
         client.shutdown()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.binary(max_size=64))
+def test_any_bytes_from_a_client_give_frames_or_drop_it_and_never_break_the_server(junk):
+    """After the banner a client sends anything: the server hands out the whole frames before
+    the first bad length and drops the client there, or keeps it waiting for the rest of a
+    frame; its other clients are served either way. (The frames before a bad length are
+    cannelloni's: the stream was good up to there.)"""
+    server = CannelloniServer("127.0.0.1:0")
+    try:
+        good = connect(server)
+        raw = socket.create_connection(("127.0.0.1", server.port))
+        raw.sendall(b"CANNELLONIv1" + junk)
+        try:
+            expected, bad = decode(junk)[0], None
+        except WireError as exc:
+            expected, bad = exc.frames, exc
+        got = pump(server, lambda g: bool(server.dropped) or (bad is None
+                                                                and len(g) >= len(expected)),
+                   timeout=2.0)
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == \
+            [(m.arbitration_id, bytes(m.data)) for m in expected]
+        assert bool(server.dropped) == (bad is not None), server.dropped
+        good.send(msg(0x7F, b"\x01"))
+        after = pump(server, lambda g: any(m.arbitration_id == 0x7F for m in g))
+        assert after[-1].arbitration_id == 0x7F and bytes(after[-1].data) == b"\x01"
+        raw.close()
+        good.shutdown()
+    finally:
+        server.shutdown()

@@ -68,6 +68,7 @@ class _Stream:
         self.name = name
         self.buf = bytearray()
         self.greeted = False  # the peer's banner has come
+        self.broken: WireError | None = None  # bytes that are not cannelloni came: no more reads
         self.lock = threading.Lock()  # one writer at a time: frames are never interleaved
 
     def write(self, data: bytes) -> None:
@@ -76,7 +77,7 @@ class _Stream:
 
     def read(self, stamp: float) -> tuple[list[can.Message], bytes] | None:
         """What arrived: (the whole frames, their bytes); None when the peer has closed.
-        WireError for a bad banner or frame."""
+        WireError for a bad banner; after a bad frame, the frames before it, and `broken`."""
         try:
             chunk = self.sock.recv(READ_BYTES)
         except (BlockingIOError, InterruptedError, socket.timeout):
@@ -98,7 +99,11 @@ class _Stream:
                                 f"{BANNER.decode()!r}: {bytes(buf[:len(BANNER)])!r}")
             del buf[:len(BANNER)]
             self.greeted = True
-        msgs, used = decode(buf, 0, stamp, self.name)
+        try:
+            msgs, used = decode(buf, 0, stamp, self.name)
+        except WireError as exc:  # what came before the bad bytes, then the error
+            self.broken = exc
+            msgs, used = exc.frames, exc.used
         whole = bytes(buf[:used])
         del buf[:used]
         return msgs, whole
@@ -180,6 +185,10 @@ class CannelloniClient(can.BusABC):
             return self._rx.popleft(), False
         if self._closed:
             raise PeerClosed(f"{self.channel_info}: the bus is shut down")
+        broken = self._stream.broken
+        if broken is not None:  # once the frames before the bad bytes are handed out
+            raise PeerClosed(f"{self._stream.name} sent bytes that are not cannelloni: "
+                             f"{broken}") from broken
         if not select.select([self._stream.sock], [], [], timeout)[0]:
             return None, False
         try:
@@ -303,6 +312,8 @@ class CannelloniServer(can.BusABC):
                     self._rx.extend(msgs)
                     if len(self._peers) > 1:  # a bus: the other clients hear it too
                         self._write(whole, len(msgs), skip=peer)
+                if peer.broken is not None:
+                    self._drop(peer, str(peer.broken))
         return self._rx.popleft(), False
 
     def shutdown(self) -> None:

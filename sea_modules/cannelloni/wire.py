@@ -37,7 +37,13 @@ _CLASSIC_ID = struct.Struct(">I")
 
 
 class WireError(ValueError):
-    """Bytes that are not cannelloni v1: the connection cannot be read further."""
+    """Bytes that are not cannelloni v1: the connection cannot be read further. `frames` are
+    the whole frames before the bad bytes, and `used` their length."""
+
+    def __init__(self, message: str, frames: list | None = None, used: int = 0) -> None:
+        super().__init__(message)
+        self.frames = frames or []
+        self.used = used
 
 
 def encode(msg: can.Message) -> bytes:
@@ -79,7 +85,7 @@ def decode(buf: bytes | bytearray | memoryview, start: int = 0, timestamp: float
            channel: str | None = None) -> tuple[list[can.Message], int]:
     """The whole frames in buf[start:], and the offset after the last of them (a frame cut at
     the end waits for the rest of its bytes). `timestamp` (default: now, time.time()) is every
-    frame's arrival time. WireError on a length out of range."""
+    frame's arrival time. WireError on a length out of range, with the frames before it."""
     out = []
     end = len(buf)
     pos = start
@@ -93,16 +99,18 @@ def decode(buf: bytes | bytearray | memoryview, start: int = 0, timestamp: float
         if fd:
             n &= 0x7F
             if n not in FD_LENGTHS:
-                raise WireError(f"CAN FD length {n} at byte {pos}: not a CAN FD length")
+                raise WireError(f"CAN FD length {n} at byte {pos}: not a CAN FD length",
+                                out, pos)
             if end - at < 1:
                 break
             flags = buf[at]
             at += 1
         elif n > 8:
-            raise WireError(f"length {n} at byte {pos}: a classic CAN frame carries at most 8")
+            raise WireError(f"length {n} at byte {pos}: a classic CAN frame carries at most 8",
+                            out, pos)
         remote = bool(ident & RTR_FLAG)
         if remote and fd:
-            raise WireError(f"a CAN FD remote frame at byte {pos}")
+            raise WireError(f"a CAN FD remote frame at byte {pos}", out, pos)
         size = 0 if remote else n
         if end - at < size:
             break
