@@ -5,6 +5,8 @@ modules across them, and `sea sim` + `sea control` as two processes in realtime.
 from __future__ import annotations
 
 import socket
+import subprocess
+import sys
 import threading
 import time
 
@@ -17,6 +19,8 @@ from sea_modules import BusUnavailable, DriverError, ModuleGroup, open_bus, pars
 from sea_modules.cannelloni import CannelloniClient, CannelloniServer, PeerClosed
 from sea_modules.cannelloni.wire import WireError, decode, encode
 from sim.server import SimulatedModules
+from tools.cli import main
+from tools.mcaplog import read_messages
 
 from across import realtime_across
 
@@ -304,3 +308,26 @@ def test_any_bytes_from_a_client_give_frames_or_drop_it_and_never_break_the_serv
         good.shutdown()
     finally:
         server.shutdown()
+
+
+def test_a_lockstep_run_over_cannelloni_is_the_embedded_run_bit_for_bit(tmp_path):
+    """The same controller on the same world, lockstep: through `sea sim` across the stream,
+    and on the embedded simulator in one process. Every /joints record (setpoints sent,
+    positions, deflections, torques back) is the same, to the bit: the stream carries the
+    frames, batched or not, as the in-process bus does."""
+    args = ["--duration", "2", "--ramp", "0.5", "--quiet", "--no-can-log"]
+    sim = subprocess.Popen([sys.executable, "-m", "tools.cli", "sim", "--bus",
+                            "cannelloni-server:127.0.0.1:0"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
+    try:
+        ready = sim.stdout.readline()
+        spec = ready.split("--bus ")[1].split(")")[0]
+        assert main(["control", "--bus", spec, "--log", str(tmp_path / "tcp.mcap"), *args]) == 0
+    finally:
+        sim.terminate()
+        sim.wait(10)
+    assert main(["control", "--sim", "ideal", "--log", str(tmp_path / "emb.mcap"), *args]) == 0
+    runs = [[(t, m["setpoint"], m["position"], m["deflection"], m["torque"], m["phase"])
+             for _, t, m in read_messages(tmp_path / name, {"/joints"})]
+            for name in ("tcp.mcap", "emb.mcap")]
+    assert len(runs[0]) == 300 and runs[0] == runs[1]  # the ramps and 2 s at 100 Hz
