@@ -331,3 +331,33 @@ def test_a_lockstep_run_over_cannelloni_is_the_embedded_run_bit_for_bit(tmp_path
              for _, t, m in read_messages(tmp_path / name, {"/joints"})]
             for name in ("tcp.mcap", "emb.mcap")]
     assert len(runs[0]) == 300 and runs[0] == runs[1]  # the ramps and 2 s at 100 Hz
+
+
+def test_a_send_with_a_timeout_to_a_server_that_reads_nothing_fails_whole():
+    """A server that stops reading: once the socket's buffers are full, `send(timeout=...)`
+    raises within about the timeout and sends no part of the frame (the stream stays whole)."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    done = threading.Event()
+
+    def serve():
+        conn, _ = srv.accept()
+        conn.sendall(b"CANNELLONIv1")
+        done.wait(10)  # reads nothing
+        conn.close()
+    threading.Thread(target=serve, daemon=True).start()
+    client = CannelloniClient(f"127.0.0.1:{srv.getsockname()[1]}")
+    try:
+        frame = msg(0x10, bytes(8))
+        with pytest.raises(can.CanOperationError, match="has taken no bytes for 0.05 s"):
+            for _ in range(2_000_000):  # megabytes of frames fill the loopback buffers
+                client.send(frame, timeout=0.05)
+        start = time.monotonic()
+        with pytest.raises(can.CanOperationError):
+            client.send(frame, timeout=0.05)
+        assert time.monotonic() - start < 1.0
+    finally:
+        done.set()
+        client.shutdown()
+        srv.close()

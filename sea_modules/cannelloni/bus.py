@@ -165,15 +165,20 @@ class CannelloniClient(can.BusABC):
         super().__init__(channel=channel, **kwargs)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self._write(encode(msg))
+        """One frame. With `timeout`, a server that has taken no bytes for that long (its
+        socket's buffer is full) is a CanOperationError, and nothing of the frame is sent."""
+        self._write(encode(msg), timeout)
 
     def send_all(self, msgs: list[can.Message]) -> None:
         """Several frames in order, in one write."""
         self._write(_encode_all(msgs))
 
-    def _write(self, data: bytes) -> None:
+    def _write(self, data: bytes, timeout: float | None = None) -> None:
         if self._closed:
             raise can.CanOperationError(f"{self.channel_info}: the bus is shut down")
+        if timeout is not None and not select.select([], [self._stream.sock], [], timeout)[1]:
+            raise can.CanOperationError(f"{self._stream.name} has taken no bytes for "
+                                        f"{timeout:g} s: frame not sent")
         try:
             self._stream.write(data)
         except OSError as exc:
