@@ -18,7 +18,7 @@ from urllib.parse import urlsplit
 
 import can
 
-from .cannelloni import CannelloniClient, CannelloniServer, parse_address
+from .cannelloni import CannelloniClient, CannelloniServer, format_address, parse_address
 
 _CANNELLONI = {"cannelloni": CannelloniClient, "cannelloni-server": CannelloniServer}
 _IFACE = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # Linux IFNAMSIZ is 16 with the NUL
@@ -88,7 +88,7 @@ def parse_bus_spec(spec: str) -> BusSpec:
             host, port = parse_address(channel, server=interface == "cannelloni-server")
         except ValueError as exc:
             raise ValueError(f"bad bus spec {spec!r}: {exc}") from None
-        return BusSpec(interface, f"[{host}]:{port}" if ":" in host else f"{host}:{port}")
+        return BusSpec(interface, format_address(host, port))
     if interface == "socketcan" and not _IFACE.match(channel):
         raise ValueError(f"bad bus spec {spec!r}: {channel!r} is not a network interface name")
     if interface not in can.VALID_INTERFACES:

@@ -78,7 +78,7 @@ class McapLog:
             self.live_port = self._inline.port
         if process:
             # the writer's imports (about 0.1 s) overlap the daemon's discovery: its "ready"
-            # is read at the first hand-over
+            # is read at the first hand-over after it came, or at close (flush)
             # background: a lockstep run's writer takes the cores' idle time (tools.logwriter)
             self._proc = subprocess.Popen(
                 [sys.executable, "-m", "tools.logwriter", *["--background"] * self.background],

@@ -25,7 +25,7 @@ from collections import deque
 
 import can
 
-from .wire import BANNER, WireError, decode, encode, encode_standard
+from .wire import BANNER, WireError, decode, encode
 
 CONNECT_TIMEOUT = 2.0  # s: to connect and to hear the peer's banner
 SEND_TIMEOUT = 1.0  # s: a peer that takes no bytes for this long is dropped (server) or an
@@ -53,6 +53,11 @@ def parse_address(channel: str, server: bool = False) -> tuple[str, int]:
         raise ValueError(f"{channel!r}: the port must be 1..65535" + (" (or 0: any free one)"
                                                                       if server else ""))
     return host, number
+
+
+def format_address(host: str, port: int) -> str:
+    """HOST:PORT as `parse_address` reads it back (an IPv6 host in brackets)."""
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
 
 
 def _tune(sock: socket.socket) -> None:
@@ -100,7 +105,7 @@ class _Stream:
             del buf[:len(BANNER)]
             self.greeted = True
         try:
-            msgs, used = decode(buf, 0, stamp, self.name)
+            msgs, used = decode(buf, stamp, self.name)
         except WireError as exc:  # what came before the bad bytes, then the error
             self.broken = exc
             msgs, used = exc.frames, exc.used
@@ -116,23 +121,16 @@ class _Stream:
         self.sock.close()
 
 
-def _encode_all(msgs) -> bytes:
-    return b"".join(encode_standard(m.arbitration_id, bytes(m.data))
-                    if not (m.is_extended_id or m.is_remote_frame or m.is_fd or m.is_error_frame)
-                    and len(m.data) <= 8 and m.arbitration_id <= 0x7FF else encode(m)
-                    for m in msgs)
-
-
 class CannelloniClient(can.BusABC):
     """A client of a cannelloni TCP server at channel "HOST:PORT"."""
 
     def __init__(self, channel: str, connect_timeout: float = CONNECT_TIMEOUT, **kwargs):
         host, port = parse_address(channel)
-        self.address = (host, port)
-        self.channel_info = f"cannelloni client of {host}:{port}"
+        self.address = format_address(host, port)  # the server's
+        self.channel_info = f"cannelloni client of {self.address}"
         self._rx: deque = deque()
         self._closed = False
-        where = f"the cannelloni server at {host}:{port}"
+        where = f"the cannelloni server at {self.address}"
         try:
             sock = socket.create_connection((host, port), timeout=connect_timeout)
         except OSError as exc:
@@ -140,7 +138,7 @@ class CannelloniClient(can.BusABC):
                                              f"{exc.strerror or exc}") from exc
         self._stream = _Stream(sock, where)
         try:
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            _tune(sock)
             sock.sendall(BANNER)
             deadline = time.monotonic() + connect_timeout
             while not self._stream.greeted:
@@ -161,7 +159,6 @@ class CannelloniClient(can.BusABC):
         except BaseException:
             self._stream.close()
             raise
-        _tune(sock)
         super().__init__(channel=channel, **kwargs)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
@@ -171,7 +168,7 @@ class CannelloniClient(can.BusABC):
 
     def send_all(self, msgs: list[can.Message]) -> None:
         """Several frames in order, in one write."""
-        self._write(_encode_all(msgs))
+        self._write(b"".join(map(encode, msgs)))
 
     def _write(self, data: bytes, timeout: float | None = None) -> None:
         if self._closed:
@@ -230,13 +227,14 @@ class CannelloniServer(can.BusABC):
             raise can.CanInitializationError(f"cannot listen on {host}:{port}: "
                                              f"{exc.strerror or exc}") from exc
         self.host, self.port = host, self._listener.getsockname()[1]
-        self.channel_info = f"cannelloni server on {host}:{self.port}"
+        self.address = format_address(host, self.port)  # the port taken, where 0 was asked
+        self.channel_info = f"cannelloni server on {self.address}"
         self._peers: list[_Stream] = []  # replaced, never changed in place: senders iterate it
         self._rx: deque = deque()
         self._closed = False
         self.frames_unheard = 0  # frames sent while no client was connected
         self.dropped: list[str] = []  # why each dropped client went
-        super().__init__(channel=f"{host}:{self.port}", **kwargs)
+        super().__init__(channel=self.address, **kwargs)
 
     @property
     def clients(self) -> int:
@@ -248,7 +246,7 @@ class CannelloniServer(can.BusABC):
 
     def send_all(self, msgs: list[can.Message]) -> None:
         """Several frames in order, in one write to each client."""
-        self._write(_encode_all(msgs), len(msgs))
+        self._write(b"".join(map(encode, msgs)), len(msgs))
 
     def _write(self, data: bytes, frames: int, skip: _Stream | None = None) -> None:
         if self._closed:

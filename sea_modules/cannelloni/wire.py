@@ -33,7 +33,6 @@ ESI = 0x02  # CANFD_ESI: error state indicator
 FD_LENGTHS = frozenset((0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64))
 
 _HEAD = struct.Struct(">IB")
-_CLASSIC_ID = struct.Struct(">I")
 
 
 class WireError(ValueError):
@@ -75,20 +74,14 @@ def encode(msg: can.Message) -> bytes:
     return _HEAD.pack(ident, n) + data
 
 
-def encode_standard(arbitration_id: int, data: bytes) -> bytes:
-    """A classic data frame with an 11-bit identifier, as `encode` gives it (the fast path for
-    a batch of protocol frames)."""
-    return _CLASSIC_ID.pack(arbitration_id) + bytes((len(data),)) + data
-
-
-def decode(buf: bytes | bytearray | memoryview, start: int = 0, timestamp: float | None = None,
+def decode(buf: bytes | bytearray | memoryview, timestamp: float | None = None,
            channel: str | None = None) -> tuple[list[can.Message], int]:
-    """The whole frames in buf[start:], and the offset after the last of them (a frame cut at
+    """The whole frames in buf, and the offset after the last of them (a frame cut at
     the end waits for the rest of its bytes). `timestamp` (default: now, time.time()) is every
     frame's arrival time. WireError on a length out of range, with the frames before it."""
     out = []
     end = len(buf)
-    pos = start
+    pos = 0
     stamp = time.time() if timestamp is None else timestamp
     unpack = _HEAD.unpack_from
     while end - pos >= 5:

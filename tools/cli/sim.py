@@ -113,9 +113,7 @@ def run(args: argparse.Namespace) -> int:
 
     where = args.bus
     if isinstance(bus, CannelloniServer):  # the port it took (0 asks for any free one)
-        host = f"[{bus.host}]" if ":" in bus.host else bus.host
-        where = (f"cannelloni-server:{host}:{bus.port} (clients: --bus "
-                 f"cannelloni:{host}:{bus.port})")
+        where = f"cannelloni-server:{bus.address} (clients: --bus cannelloni:{bus.address})"
 
     def serving() -> None:  # once the modules have booted: a client may start at once
         print(f"sea sim: serving {len(nodes)} modules ({args.robot}, nodes {nodes.start}-"
