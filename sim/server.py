@@ -82,11 +82,15 @@ class SimulatedModules:
             self.send_errors += 1  # a real module's frame would be lost too
 
     def _send_all(self, frames: list[tuple[int, bytes]]) -> None:
-        """Frames in order, in one call, on a bus that takes a batch (the in-process bus's
-        modules' end: `send_all`); on any other the firmware sends them one by one."""
-        self.bus.send_all([can.Message(arbitration_id=a, data=d, is_extended_id=False)
-                           for a, d in frames])
-        self.frames_sent += len(frames)
+        """Frames in order, in one call, on a bus that takes a batch (`send_all`: the
+        in-process bus's modules' end, cannelloni's stream); on any other the firmware sends
+        them one by one. A batch that fails is lost whole, counted as `_send` counts one."""
+        try:
+            self.bus.send_all([can.Message(arbitration_id=a, data=d, is_extended_id=False)
+                               for a, d in frames])
+            self.frames_sent += len(frames)
+        except can.CanError:
+            self.send_errors += len(frames)
 
     def module_time(self) -> float:
         if self.mode == "lockstep":
