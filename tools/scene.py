@@ -58,13 +58,19 @@ def _colour(c) -> Color:
     return Color(r=c[0], g=c[1], b=c[2], a=c[3])
 
 
-def _entity(eid: str, stamp: Timestamp, solids, metadata: dict | None = None) -> SceneEntity:
-    """An entity from (kind, pose, size Vector3, Color) solids."""
+def _primitives(solids) -> dict[str, list]:
+    """SceneEntity's primitive fields from (kind, pose, size Vector3, Color) solids."""
     fields: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
     for kind, pose, size, colour in solids:
         fields[_FIELD[kind]].append(_MAKE[kind](pose=_pose(pose), size=size, color=colour))
+    return fields
+
+
+def _entity(eid: str, stamp: Timestamp, solids, metadata: dict | None = None) -> SceneEntity:
+    """An entity from (kind, pose, size Vector3, Color) solids."""
     meta = [KeyValuePair(key=k, value=str(v)) for k, v in (metadata or {}).items()]
-    return SceneEntity(timestamp=stamp, frame_id=FRAME, id=eid, metadata=meta, **fields)
+    return SceneEntity(timestamp=stamp, frame_id=FRAME, id=eid, metadata=meta,
+                       **_primitives(solids))
 
 
 def stamp_of(ns: int) -> Timestamp:
@@ -89,11 +95,8 @@ class SceneMessages:
         self._sizes = [(s["kind"], _size(s["size"])) for s in self.moving]
         self._trunk_colour = _colour(TRUNK_COLOUR)
         self._fixed_colour = {kind: _colour(c) for kind, c in FIXED_COLOUR.items()}
-        self._world: dict[str, list] = {"cubes": [], "cylinders": [], "spheres": []}
-        for s in self.fixed:
-            self._world[_FIELD[s["kind"]]].append(_MAKE[s["kind"]](
-                pose=_pose(s["pose"]), size=_size(s["size"]),
-                color=self._fixed_colour[s["kind"]]))
+        self._world = _primitives((s["kind"], s["pose"], _size(s["size"]),
+                                   self._fixed_colour[s["kind"]]) for s in self.fixed)
         self._path: list[tuple[float, float, float]] = []
         self._repeated_at: float | None = None
 
