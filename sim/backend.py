@@ -112,21 +112,20 @@ class IdealBackend(PhysicsBackend):
         load = self.external_torque / self.k
         theta_o, omega_o = self.theta_o, self.omega_o
         motors.begin()
-        if not any_limp and self._compiled_period(coefficients, load, steps, h, dt):
-            return
-        for _ in range(steps):
-            u = motors.drive(theta_o, h) + load
-            x0, x1 = theta_o, omega_o
-            theta_o, omega_o = p00 * x0 + p01 * x1 + g0 * u, p10 * x0 + p11 * x1 + g1 * u
-            if any_limp:
-                theta_o, omega_o = self._limp(limp, h, x0, x1, theta_o, omega_o)
-            motors.backdrive(theta_o)
-        self.theta_o, self.omega_o = theta_o, omega_o
-        motors.end(theta_o, dt)
+        if any_limp or not self._compiled_period(coefficients, load, steps, h):
+            for _ in range(steps):
+                u = motors.drive(theta_o, h) + load
+                x0, x1 = theta_o, omega_o
+                theta_o, omega_o = p00 * x0 + p01 * x1 + g0 * u, p10 * x0 + p11 * x1 + g1 * u
+                if any_limp:
+                    theta_o, omega_o = self._limp(limp, h, x0, x1, theta_o, omega_o)
+                motors.backdrive(theta_o)
+            self.theta_o, self.omega_o = theta_o, omega_o
+        motors.end(self.theta_o, dt)
         self.time += dt
 
-    def _compiled_period(self, coefficients: tuple, load: np.ndarray, steps: int, h: float,
-                         dt: float) -> bool:
+    def _compiled_period(self, coefficients: tuple, load: np.ndarray, steps: int, h: float
+                         ) -> bool:
         """The period's substeps in one compiled call (sim/_motor.c, the same bits as the
         loop): for joints none of which is limp, float64 arrays of one length, contiguous.
         False when it does not take them, having changed nothing."""
@@ -144,8 +143,6 @@ class IdealBackend(PhysicsBackend):
         except (BufferError, ValueError, TypeError):  # not contiguous, another length: numpy
             return False
         self.theta_o, self.omega_o, motors.theta_m = theta_o, omega_o, theta_m
-        motors.end(theta_o, dt)
-        self.time += dt
         return True
 
     def _limp(self, limp, h, x0, x1, theta_o, omega_o):
