@@ -166,15 +166,15 @@ def _readme_recipe(name: str) -> str:
     return "\n".join(ln for ln in lines if ln and not ln.startswith("```"))
 
 
-@pytest.mark.parametrize("name, client, said, log", [
-    ("hub", "sea control --bus remote:", ("18 module(s)", "lockstep"), "hub-run.mcap"),
-    ("cannelloni", "sea control --bus cannelloni:", ("serving 18 modules", "realtime"),
-     "tcp-run.mcap"),
+@pytest.mark.parametrize("name, client, log", [
+    ("hub", "sea control --bus remote:", "hub-run.mcap"),
+    ("cannelloni", "sea control --bus cannelloni:", "tcp-run.mcap"),
 ])
-def test_the_readme_recipes_across_processes_run_word_for_word(tmp_path, name, client, said,
-                                                                log):
+def test_the_readme_recipes_across_processes_run_word_for_word(tmp_path, name, client, log):
     """Each recipe names a fixed port, as a user would type it: suites side by side take turns
-    on it through a lock file."""
+    on it through a lock file. A step that fails ends the recipe (`bash -e`) with its server
+    still running: the shell's exit, not its output's end, is waited for, so the failure is
+    reported with what it printed rather than as a timeout."""
     recipe = _readme_recipe(name)
     assert client in recipe and "--lockstep" not in recipe
     bin_dir = tmp_path / "bin"
@@ -184,18 +184,20 @@ def test_the_readme_recipes_across_processes_run_word_for_word(tmp_path, name, c
     env = {**os.environ, "PYTHONPATH": str(ROOT), "PATH": f"{bin_dir}:{os.environ['PATH']}"}
     with open(f"/tmp/shape-compliance-{name}-recipe.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        shell = subprocess.Popen(["bash", "-e", "-c", recipe], cwd=tmp_path, env=env,
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                 start_new_session=True)
-        try:
-            out, err = shell.communicate(timeout=120)
-        finally:  # the whole session: a step that failed leaves the recipe's `kill` unrun
+        with open(tmp_path / "out.txt", "w") as out_file, \
+                open(tmp_path / "err.txt", "w") as err_file:
+            shell = subprocess.Popen(["bash", "-e", "-c", recipe], cwd=tmp_path, env=env,
+                                     stdout=out_file, stderr=err_file, start_new_session=True)
             try:
-                os.killpg(shell.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+                shell.wait(timeout=120)
+            finally:  # the whole session: a step that failed leaves the recipe's `kill` unrun
+                try:
+                    os.killpg(shell.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+    out, err = (tmp_path / "out.txt").read_text(), (tmp_path / "err.txt").read_text()
     assert shell.returncode == 0, out + err
-    assert "finished after" in out and all(words in out for words in said), out
+    assert "18 module(s)" in out and "finished after" in out and "lockstep" in out, out
     assert (tmp_path / log).exists()
 
 
