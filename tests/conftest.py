@@ -82,4 +82,3 @@ def module_frames(monkeypatch):
         lists.append([])
         return lists[-1]
     return record
-

@@ -222,6 +222,13 @@ def test_bus_specs_name_both_ends_and_bad_ones_say_why():
 
 
 # ---------------------------------------------------------------------------- the stack on it
+def client_spec(ready: str) -> str:
+    """The client's bus spec from the line `sea sim --bus cannelloni-server:127.0.0.1:0`
+    prints once its modules have booted: "... (clients: --bus cannelloni:127.0.0.1:PORT)"."""
+    assert "(clients: --bus cannelloni:127.0.0.1:" in ready, ready
+    return ready.split("--bus ")[1].split(")")[0]
+
+
 def test_the_driver_cycles_simulated_modules_served_over_cannelloni(server):
     """SimulatedModules serving on the server (their own thread), ModuleGroup on a client:
     the setpoints of a cycle go in one write, the FEEDBACK of a SYNC comes back in one."""
@@ -251,10 +258,7 @@ def test_the_realtime_loop_holds_200_hz_across_two_processes():
     cannelloni:... --realtime --rate 200`: 3 s with no module lost, nine in ten periods kept
     and most feedback back in time. The margin (the round trip against the 5 ms period, 10
     minutes held) is bench/remote_loop.py's figure, in BENCHMARKS.md."""
-    def client(ready: str) -> str:
-        assert "(clients: --bus cannelloni:127.0.0.1:" in ready, ready
-        return ready.split("--bus ")[1].split(")")[0]
-    summary = realtime_across("cannelloni-server:127.0.0.1:0", client, 200.0)
+    summary = realtime_across("cannelloni-server:127.0.0.1:0", client_spec, 200.0)
     loop = summary["loop"]
     assert loop["cycles"] >= 0.9 * 700  # of 700: the ramp in and 3 s
     assert loop["missing_feedback"] < 0.1 * loop["module_cycles"]
@@ -320,8 +324,7 @@ def test_a_lockstep_run_over_cannelloni_is_the_embedded_run_bit_for_bit(tmp_path
                             "cannelloni-server:127.0.0.1:0"], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     try:
-        ready = sim.stdout.readline()
-        spec = ready.split("--bus ")[1].split(")")[0]
+        spec = client_spec(sim.stdout.readline())
         assert main(["control", "--bus", spec, "--log", str(tmp_path / "tcp.mcap"), *args]) == 0
     finally:
         sim.terminate()
