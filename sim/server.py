@@ -189,7 +189,11 @@ class SimulatedModules:
             raise
 
     def start(self) -> "SimulatedModules":
-        """Serve in a background thread."""
+        """Serve in a background thread. RuntimeError if it serves already (`with` starts
+        it: `with SimulatedModules(...)`, not `with SimulatedModules(...).start()`), as two
+        threads would both read the bus."""
+        if self._thread is not None and self._thread.is_alive():
+            raise RuntimeError("the simulated modules are served already")
         self._thread = threading.Thread(target=self._run_guarded, daemon=True,
                                         name=f"SimulatedModules[{self.spec.name}]")
         self._thread.start()

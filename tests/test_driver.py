@@ -438,3 +438,16 @@ def test_a_stuck_encoder_beside_an_infinite_motor_reading_trips_with_a_saturated
     assert all(f["code"] == int(FaultCode.ENCODER) and f["detail"] == 0xFFFFFFFF
                for f in faults.values())
     assert fw.state[4] == fw.state[7] == int(State.FAULT) and fw.state[0] == int(State.ENABLED)
+
+
+def test_modules_served_already_are_not_started_again(snake):
+    """A second start() would put a second thread on the bus's reads (a `with` around
+    `SimulatedModules(...).start()` did: CI caught its thread reading a websocket that the
+    bus's shutdown was closing). It is refused, and the modules serve on."""
+    sim, group = snake
+    with pytest.raises(RuntimeError, match="served already"):
+        sim.start()
+    with pytest.raises(RuntimeError, match="served already"):
+        with sim:
+            pass
+    assert group.discover(timeout=1.0).ok

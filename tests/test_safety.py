@@ -192,7 +192,7 @@ def test_the_hub_listens_on_loopback_only_unless_asked():
             time.sleep(0.05)
         assert _listening(port) == ["0100007F"]  # 127.0.0.1, and nothing else
         with open_bus(f"remote:ws://127.0.0.1:{port}") as modules_bus, \
-                SimulatedModules(modules_bus, "snake18").start():
+                SimulatedModules(modules_bus, "snake18"):
             with ModuleGroup(f"remote:ws://127.0.0.1:{port}", range(1, 19)) as group:
                 assert group.discover(timeout=3.0).ok
     finally:
