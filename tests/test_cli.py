@@ -17,13 +17,16 @@ def test_demo_runs_and_reports(tmp_path):
     r = sea("demo", "--duration", "2", "--json", "--log", str(log), "--plot", str(png))
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout.strip().splitlines()[-1])
-    assert s["ok"] and s["controller"] == "three-windows" and s["robot"] == "snake18"
+    assert s["ok"] and s["controller"] == "obstacle-aided" and s["robot"] == "snake18"
     assert s["loop"]["cycles"] == 400 and s["loop"]["missing_feedback"] == 0  # 2 s ramp + 2 s
     # 2 s after the ramp-in is less than one wave period: no whole period to measure yet
     assert s["cycles"] == 0 and s["distance_m"] is None and s["path_length_m"] > 0
     assert log.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+    assert log.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"  # the run, from above
     r = sea("demo", "--duration", "0.5", "--log", str(log), "--plot", str(png))
     assert r.returncode == 0, r.stderr
+    assert "NOT THROUGH: after 0.5 s of control the front half is still among the pegs of " \
+           "pegs:1" in r.stdout
     # the one command that shows the log in Foxglove, as its last line
     assert r.stdout.strip().splitlines()[-1].split("   ")[0].strip() == (
         f"see it in Foxglove: sea log serve {log}")

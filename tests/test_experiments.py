@@ -224,3 +224,37 @@ def test_fig6_and_fig7_short_variants_run_on_the_3d_snake(tmp_path, capsys):
     assert len(rows) == 4 and all(",2000," in r for r in rows[1:])
     for f in ("fig6/fig6.png", "fig7/fig7.png", "fig7/logs/torsional-windows-seed2000.png"):
         assert (tmp_path / f).stat().st_size > 0
+
+
+def test_fig10_takes_constants_per_controller_and_names_a_bad_table(tmp_path):
+    from types import SimpleNamespace
+    good = tmp_path / "c.toml"
+    good.write_text("[serpenoid]\neta = 1.0\n[nine-windows]\neta = 1.0\n")
+    opts = SimpleNamespace(time=None, seed=7000, trials=1, out=str(tmp_path),
+                           controllers="serpenoid,obstacle-aided", constants=str(good))
+    params = {t.key: t.params for t in fig10.trials(opts)}
+    assert params["serpenoid/seed7000"]["constants"] == {"eta": 1.0}
+    assert params["obstacle-aided/seed7000"]["constants"] == {}  # unused table: ignored
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[serpenoid]\netaa = 1.0\n")
+    with pytest.raises(ValueError, match=r"bad.toml: \[serpenoid\]: unknown key 'etaa'"):
+        fig10.trials(SimpleNamespace(**{**vars(opts), "constants": str(bad)}))
+
+
+def test_a_trials_end_says_where_the_front_half_left_the_pegs():
+    assert fig10.exit_of(f"{fig10.THROUGH} past the far side") == "far"
+    assert fig10.exit_of(f"{fig10.THROUGH} past a side") == "side"
+    assert fig10.exit_of(fig10.BACKED_OUT) is None
+    assert fig10.outcome(f"{fig10.THROUGH} past a side", stalled=False) == "through"
+
+
+def test_the_piles_far_edge_is_past_every_rocks_corner():
+    from sim.mujoco.worlds import parse_world_3d
+    from tools.experiments.fig7 import far_edge
+    edge = far_edge("rocks:2200")
+    corners = []
+    for r in parse_world_3d("rocks:2200").rocks:
+        c, s = math.cos(r.yaw), math.sin(r.yaw)
+        corners += [r.centre[0] + c * dx * r.half[0] - s * dy * r.half[1]
+                    for dx in (-1, 1) for dy in (-1, 1)]
+    assert max(corners) <= edge < max(corners) + 0.11  # the half-diagonal bounds each box

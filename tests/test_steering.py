@@ -332,7 +332,7 @@ def test_the_goal_and_adapt_experiments_run_short(tmp_path, capsys):
                  "--no-progress", "--json"]) == 0
     goal = _json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(goal["table"]) == {"open-loop-heading", "steered-open-loop",
-                                  "steered-nine-windows"}
+                                  "steered-nine-windows", "steered-obstacle-aided"}
     steered = [r for r in goal["trials"] if r["condition"] != "open-loop-heading"]
     assert all(r["path_length_m"] > 0 for r in goal["trials"])
     logs = [Path(r["log"]) for r in steered]

@@ -250,7 +250,8 @@ def test_the_report_pairs_boards_and_tells_backwards_from_forwards():
     def row(controller, seed, rate):
         return {"param.controller": controller, "param.seed": seed, "param.spacing": 0.2,
                 "metric.cycles_per_m": 1 / abs(rate), "metric.progress_per_cycle_m": rate,
-                "metric.stalled": False}
+                "metric.stalled": False,
+                "metric.outcome": "through" if rate > 0.065 else "timed out"}
     rows = [row("serpenoid", s, -0.2) for s in (1, 2, 3)] + \
         [row("three-windows", s, 0.05 + 0.01 * s) for s in (1, 2, 3)]
     cell = summarise(rows, {"spacing": [0.2]})["cells"][0]
@@ -258,3 +259,32 @@ def test_the_report_pairs_boards_and_tells_backwards_from_forwards():
     assert tw["pairs"] == 3 and tw["relative_median"] == pytest.approx(0.2 / 0.07)
     assert tw["progress_difference"] == pytest.approx(0.27) and tw["further_on"] == 3
     assert cell["open_loop_stall_fraction"] == 0.0
+    assert tw["through_fraction"] == pytest.approx(2 / 3)  # 0.07 and 0.08 a cycle got through
+    assert cell["controllers"]["serpenoid"]["through_fraction"] == 0.0
+
+
+def test_the_tuning_score_counts_trials_through_and_penalises_the_torque_limit():
+    """Through counts first, progress breaks ties, and shaking at the limit loses (the tuned
+    single amplitude's lesson, docs/experiments.md)."""
+    from tools.experiments import tune
+
+    def rows(outcomes, rate, at_limit):
+        return [{"metric.outcome": o, "metric.progress_per_cycle_m": rate,
+                 "metric.time_at_torque_limit": at_limit} for o in outcomes]
+    shaking = rows(["through", "through"], 0.5, 0.10)
+    one = rows(["through", "stalled"], 0.0, 0.0)
+    one_faster = rows(["through", "stalled"], 0.3, 0.0)
+    assert tune.score(shaking) < tune.score(one) < tune.score(one_faster)
+    assert tune.score(one_faster) - tune.score(one) == pytest.approx(0.04 * 0.3)
+    assert tune.score(rows(["through"] * 2, 0.0, 0.0)) - tune.score(one) == pytest.approx(0.5)
+
+
+def test_tune_sets_start_from_the_constants_file():
+    from tools.experiments import tune
+    tune.BASE = {"nine-windows": {"eta": 1.0}}
+    try:
+        assert tune.constants("nine-windows", {"mass": 0.1}) == {"eta": 1.0, "mass": 0.1}
+        assert tune.constants("nine-windows", {}) == {"eta": 1.0}
+        assert tune.constants("cpg", {"coupling": 2.0}) == {"coupling": 2.0}
+    finally:
+        tune.BASE = {}

@@ -4,7 +4,7 @@ its own; `tools.mcaplog.McapLog` is what the daemon writes to.
 
 Channels (docs/daemon.md, "Logs"):
 - ours, JSON with a JSON schema (Foxglove plots them by message path): `/joints`, `/shape`,
-  `/loop`, `/events`, `/can`, `/world` (SCHEMAS);
+  `/mode`, `/loop`, `/events`, `/can`, `/world` (SCHEMAS);
 - Foxglove's, protobuf, which its panels know by their exact names: `/scene`
   (`foxglove.SceneUpdate`), `/tf` (`foxglove.FrameTransforms`) and `/com`
   (`foxglove.PoseInFrame`), built from `/world` and the latest `/joints` (tools/scene.py);
@@ -52,6 +52,12 @@ SCHEMAS = {
     "/shape": {"title": "sea.Shape", "type": "object", "properties": {
         "names": _NAMES, "sigma_0": _ARRAY, "sigma_d": _ARRAY, "force": _ARRAY,
         "projected": _ARRAY}},
+    "/mode": {"title": "sea.Mode", "type": "object", "properties": {
+        "q": {"type": "number", "description": "how far the torques are from repeating with "
+                                               "the wave's period (0: stalled)"},
+        "stuck": {"type": "number", "description": "1 while the unjamming mode is on"},
+        "kappa_u": {"type": "number", "description": "the unjamming turn, rad"},
+        "stalls": {"type": "number", "description": "stalls so far"}}},
     "/loop": {"title": "sea.Loop", "type": "object", "properties": {
         "cycle": {"type": "integer"},
         "phase": {"type": "string", "description": "start, run (control) or stop (ramp-out)"},

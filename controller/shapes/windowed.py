@@ -77,6 +77,13 @@ class WindowedSerpenoid(TravellingWindowShape):
         amplitude = self.windows.values(sigma)[0] @ env  # eq. (14)
         return amplitude * c, env[self.windows.slots].T * c[:, None]  # eq. (13)
 
+    def quadrature(self, t: float) -> np.ndarray:
+        """Each window's basis a quarter wave out of phase, g_j(s, t) cos(eta s - omega t):
+        the columns onto which a contact ahead of or behind a window's crests projects with
+        opposite signs (controller.compliance.directional)."""
+        env = self.windows.envelopes(t)
+        return env[self.windows.slots].T * np.cos(self.eta * self.s - self.omega * t)[:, None]
+
     def amplitude(self, sigma: np.ndarray, t: float) -> np.ndarray:
         """The envelope A(s, t) at the joints (eq. 14)."""
         return self.windows.values(self.check_sigma(sigma))[0] @ self.windows.envelopes(t)

@@ -221,7 +221,8 @@ def run(args: argparse.Namespace) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     with run_bar(args.duration + 2 * args.ramp, wanted(args.quiet), "control"):
-        summary = run_session(session, stop)
+        summary = run_session(session, stop, hooks=getattr(args, "hooks", None))
+    args.summary = summary  # for a caller that parsed its run with options() (sea demo)
     if args.json:
         print(json.dumps(summary))
     else:

@@ -1,17 +1,24 @@
-"""`sea demo`: the main job on a fresh machine. The three-window shape controller drives the
-embedded simulated snake through a random peg board, over CAN, for 60 s of simulated time
-(lockstep). It writes the run to `demo.mcap`, prints its progress (sim.progress) and loop
-statistics, and saves a PNG of the shape parameters over time (sigma_d and F_sigma, as in the
-paper's Fig. 5).
+"""`sea demo`: the main job on a fresh machine. The obstacle-aided gait (travelling windows
+with directional compliance and a proprioceptive unjamming turn, docs/controller.md) drives the
+embedded simulated snake through a random peg board, over CAN, in lockstep, until the front
+half of the body has left the pegs (the paper's end of a trial, section VI) or 120 s have
+passed. It prints whether the snake got through, where and how fast, its progress
+(sim.progress) and loop statistics, and writes the run to `demo.mcap`, a picture of the run
+(`demo.png`, four moments seen from above) and the shape parameters over time
+(`demo-shape.png`, sigma_d and F_sigma, as in the paper's Fig. 5).
 
-It is `sea control --sim pegs:1 --controller three-windows --duration 60 --log demo.mcap`
-followed by `sea log plot demo.mcap --preset shape -o demo-shape.png`; it ends with the
-command that shows the log in Foxglove (`sea log serve demo.mcap`).
+It is `sea control --sim pegs:1 --controller obstacle-aided --duration 120 --log demo.mcap`
+with fig10's end of a trial, then `sea log render demo.mcap -o demo.png` and
+`sea log plot demo.mcap --preset shape -o demo-shape.png`; it ends with the command that shows
+the log in Foxglove (`sea log serve demo.mcap`). `--controller NAME` runs any other snake
+controller on the same board.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import shlex
 
@@ -22,14 +29,18 @@ from .warm_plot import WarmPlot
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the shape controller on the embedded simulated snake in "
                        "pegs: log, summary, plot", description=__doc__)
-    p.add_argument("--duration", type=float, default=60.0,
-                   help="simulated seconds of control, between 2 s ramps in and out (60)")
+    p.add_argument("--duration", type=float, default=120.0,
+                   help="simulated seconds of control at most, after the 2 s ramp-in: the run "
+                        "ends sooner once the front half is through the pegs (120)")
     p.add_argument("--world", default="pegs:1", help="the embedded world (see sea control)")
-    p.add_argument("--controller", default="three-windows",
+    p.add_argument("--controller", default="obstacle-aided",
                    help="the controller, by name or TOML file (see sea control)")
     p.add_argument("--log", default="demo.mcap", help="the MCAP log to write (demo.mcap)")
     p.add_argument("--plot", default="demo-shape.png", metavar="FILE.png",
                    help="PNG of sigma_d and F_sigma (demo-shape.png)")
+    p.add_argument("--picture", metavar="FILE.png",
+                   help="PNG of the run seen from above, four moments (beside the log: "
+                        "demo.png)")
     p.add_argument("--goal", type=_offset, metavar="X,Y",
                    help="instead: a planner steers nine-windows through the command channel "
                         "to the goal X,Y m from the start (on pegs:1100 unless --world), and "
@@ -72,14 +83,28 @@ def run_goal(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     if args.goal is not None:
         return run_goal(args)
+    from pathlib import Path
+
+    from ..daemon.session import Hooks
+    from ..experiments.fig10 import _ended
+    from .log import cmd_render
     argv = ["--sim", args.world, "--controller", args.controller,
-            "--duration", str(args.duration), "--log", args.log]
+            "--duration", str(args.duration), "--log", args.log, "--ramp", "2"]
     argv += ["--json"] * args.json + ["--quiet"] * args.quiet
     run_args = control.options().parse_args(argv)
     run_args.prog = "demo"
+    planar = args.world.split(":")[0] in ("pegs", "lattice", "hex")
+    run_args.hooks = Hooks(until=_ended) if planar else None  # fig10's end of a trial
     warm = WarmPlot() if args.plot else None  # matplotlib's import while the run goes
     try:
         code = control.run(run_args)
+        if not args.json and planar:
+            print("  " + verdict(run_args.summary, args.world))
+        picture = args.picture or str(Path(args.log).with_suffix(".png"))
+        with contextlib.redirect_stdout(io.StringIO()):  # its own line below, or the JSON's
+            cmd_render(argparse.Namespace(file=args.log, output=picture, view=None, every=5))
+        if not args.json:
+            print(f"  picture: {picture}")
         if args.plot:
             warm.draw(args.log, args.plot)
             if not args.json:
@@ -91,3 +116,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"  see it in Foxglove: sea log serve {shlex.quote(args.log)}   (it prints the "
               "link to open; layout: docs/foxglove-layout.json)")
     return code
+
+
+def verdict(summary: dict, world: str) -> str:
+    """The run's outcome in one line: through (past which edge, after how long, how fast), or
+    not, from the daemon's summary (the end of a trial is fig10's, section VI's)."""
+    from ..experiments.fig10 import BACKED_OUT, EXITS, exit_of
+    reason, cycles = summary.get("reason", ""), summary.get("cycles") or 0
+    control = max(0.0, summary.get("control_time_s", 0.0) - summary.get("ramp_s", 0.0))
+    pace = (f"{summary['progress_m']:+.2f} m along the board, "
+            f"{100 * summary['progress_m'] / cycles:+.1f} cm a wave cycle"
+            if "progress_m" in summary and cycles else "")
+    where = exit_of(reason)
+    if where is not None:
+        return (f"THROUGH: the front half left the pegs of {world} past {EXITS[where]} after "
+                f"{control:.1f} s of control ({pace})")
+    if reason == BACKED_OUT:
+        return f"NOT THROUGH: the snake backed out of {world} through its entry edge ({pace})"
+    return (f"NOT THROUGH: after {control:.1f} s of control the front half is still among "
+            f"the pegs of {world} ({pace})")

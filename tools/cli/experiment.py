@@ -52,7 +52,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time", type=float, help="fig10: the longest trial, s (120); fig7: 60; "
                                               "fig6: 10; fig9: 12")
     p.add_argument("--controllers", help="fig10: comma-separated names instead of the open-loop "
-                                         "serpenoid and the paper's six (e.g. serpenoid,cpg)")
+                                         "serpenoid and the paper's six (e.g. serpenoid,cpg); "
+                                         "fig7: instead of its three runs (torsional-windows, "
+                                         "torsional-held, serpenoid, or any snake controller)")
+    p.add_argument("--constants", metavar="FILE.toml",
+                   help="fig10, tune: constants per controller, a table each ([serpenoid] "
+                        "eta = 1.0), over the registry's defaults and the calibrated friction "
+                        "offset (tune: under every set it draws)")
     p.add_argument("--floor-friction", type=float,
                    help="fig2, fig5: the floor's Coulomb coefficient (0.05; the peg board's is 0.25)")
     p.add_argument("--cycles", type=int, help="calibrate: whole cycles measured (8)")
@@ -88,7 +94,8 @@ ENGINES = {"fig6": ("mujoco",), "fig7": ("mujoco",), "fig9": ("mujoco",)}
 ONLY = {"trials": ("fig10", "fig7", "sweep", "goal", "adapt"),
         "seed": ("fig10", "fig7", "sweep", "goal", "adapt"),
         "time": ("fig10", "fig9", "fig6", "fig7", "sweep", "goal", "adapt"),
-        "controllers": ("fig10", "sweep"), "floor_friction": ("fig2", "fig5"),
+        "controllers": ("fig10", "sweep", "fig7"), "floor_friction": ("fig2", "fig5"),
+        "constants": ("fig10", "tune"),
         "cycles": ("calibrate",), "write": ("calibrate",), "grid": ("sweep",),
         "axis": ("sweep",), "keep_logs": ("sweep", "tune"), "folder": ("report",),
         "budget": ("tune",), "train_seeds": ("tune",), "judge_seeds": ("tune",)}
@@ -165,6 +172,7 @@ def _print(report: dict) -> None:
     if name == "fig7":
         for c, row in report["table"].items():
             print(f"  {c:18s} progress {row['progress_mean']:+.3f} +- {row['progress_sd']:.3f} m, "
+                  f"over the pile {row['over']}/{row['n']}, "
                   f"stalled {row['stuck']}/{row['n']}, cycles/m median "
                   f"{_number(row['cycles_per_m_median'])}")
         for r in report["comparisons"]:

@@ -77,6 +77,8 @@ def tune(args: argparse.Namespace) -> int:
     if budget < len(train):
         raise ValueError(f"--budget {budget} is less than one set of constants on the "
                          f"{len(train)} training boards")
+    from tools.experiments.fig10 import constants_of
+    tuning.BASE = constants_of(args)  # --constants: each controller's sets start from it
     store = grid_module.results(out)
     plan = tuning.search_trials(controllers, train, budget, time, str(out))
     search = [t for sets in plan.values() for _, trials in sets for t in trials]
@@ -97,7 +99,8 @@ def tune(args: argparse.Namespace) -> int:
     print(f"judged on boards {judge[0]}..{judge[-1]} ({len(judge)}), tuned on {train}, "
           f"{budget} trials each:")
     for c, row in table.items():
-        line = (f"  {c:17s} progress {100 * row['mean']:+6.2f} +- {100 * row['sd']:5.2f} "
+        line = (f"  {c:17s} through {row['through']}/{row['n']}, progress "
+                f"{100 * row['mean']:+6.2f} +- {100 * row['sd']:5.2f} "
                 f"cm/cycle, at the torque limit {row['at_torque_limit']:.0%} of the time")
         if "over_open_loop" in row:
             line += (f"; over open loop {100 * row['over_open_loop']:+.2f} (p = "

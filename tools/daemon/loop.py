@@ -261,6 +261,7 @@ class ControlLoop:
     def _start(self) -> tuple[np.ndarray, np.ndarray]:
         """Enable the modules where they stand; (their pose, the controller's first setpoints)."""
         ctl, c = self.controller, self.config
+        self._has_mode = isinstance(getattr(ctl, "mode", None), dict)
         n = ctl.n_joints
         self._missing_run = np.zeros(n, dtype=int)
         self._torque = np.zeros(n)
@@ -325,6 +326,8 @@ class ControlLoop:
         self.sink("/shape", t, {"names": list(ctl.names), "sigma_0": ctl.sigma_0.tolist(),
                                 "sigma_d": ctl.sigma_d.tolist(), "force": ctl.force.tolist(),
                                 "projected": ctl.projected.tolist()})
+        if self._has_mode:  # a gait with a mode of its own (controller.obstacle: unjamming)
+            self.sink("/mode", t, ctl.mode)
         self._count({"cycle": k, "phase": "run", "execution": done - start,
                      "realtime": deadline is not None,
                      "lateness": (start - deadline) if deadline is not None else 0.0,

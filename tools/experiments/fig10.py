@@ -8,9 +8,10 @@ F_offset from `sea experiment calibrate`. Trial i runs on the random board `pegs
 (x = 0), head first, pointing in (+x).
 
 A trial ends as the paper's did, when the front half of the robot leaves the convex hull of
-the pegs ("through"), or at 120 s; or when the centre of mass crosses back over the entry
-edge ("backed out": most of the body is off the board behind it). A trial that runs its time
-is "stalled" if its last periods went nowhere (sim.progress), otherwise "timed out".
+the pegs ("through", past the far side or a side), or at 120 s; or when the centre of mass
+crosses back over the entry edge, or the front half leaves the hull back past the first pegs
+("backed out": the body is off the board behind it). A trial that runs its time is "stalled"
+if its last periods went nowhere (sim.progress), otherwise "timed out".
 
 Metrics, from sim.progress (the centre of mass's path sampled once per nominal wave period
 from the end of the ramp-in, whole periods only):
@@ -50,6 +51,10 @@ SEED = 1100  # boards 1100.. were first run after every choice of the progress i
 TRIAL_TIME = 120.0
 RAMP = 2.0
 THROUGH, BACKED_OUT = "front half left the pegs", "backed out through the entry edge"
+# where the front half left the pegs' hull: past the far edge, or through a side (the paper's
+# rule counts both as through; the far side is the traversal a reader expects). A front half
+# that leaves back past the first pegs has backed out, not got through
+EXITS = {"far": "the far side", "side": "a side"}
 OUTCOMES = ("through", "timed out", "stalled", "backed out")
 AT_LIMIT = 0.99  # |torque| at this share of torque_limit counts as at the limit
 COMPLIANT = ("cpg-force", "single-amplitude", "three-windows", "six-windows", "nine-windows")
@@ -81,25 +86,44 @@ def trials(opts) -> list[Trial]:
     time = opts.time or TRIAL_TIME
     seed = SEED if opts.seed is None else opts.seed
     names = controllers(opts)
-    boards = [Trial("fig10", f"{c}/seed{s}", {"controller": c, "seed": s, "time": time},
+    tables = constants_of(opts)
+    boards = [Trial("fig10", f"{c}/seed{s}", {"controller": c, "seed": s, "time": time,
+                                              "constants": tables.get(c, {})},
                     str(opts.out), seconds=time + RAMP)
               for s in range(seed, seed + (opts.trials or 5)) for c in names]
-    drift = [Trial("fig10", f"{c}/free", {"controller": c, "seed": None, "time": time},
+    drift = [Trial("fig10", f"{c}/free", {"controller": c, "seed": None, "time": time,
+                                          "constants": tables.get(c, {})},
                    str(opts.out), seconds=time + RAMP) for c in names]
     return boards + drift
 
 
 def _ended(backend) -> str | None:
     if backend.world.front_half_outside():
-        return THROUGH
+        side = exit_side(backend)  # a front half back out past the first pegs: backed out
+        return BACKED_OUT if side == "entry" else f"{THROUGH} past {EXITS[side]}"
     if backend.world.centre_of_mass()[0] < ENTRY_X:
         return BACKED_OUT
     return None
 
 
+def exit_side(backend) -> str:
+    """Where the front half left the pegs: its centroid beyond the last pegs' x ("far"),
+    before the first pegs' x ("entry"), or else beside them ("side")."""
+    world = backend.world
+    front = world.module_positions()[: len(world.module_positions()) // 2].mean(axis=0)
+    x = world.pegs.centres[:, 0]
+    return "far" if front[0] > x.max() else "entry" if front[0] < x.min() else "side"
+
+
+def exit_of(end: str) -> str | None:
+    """The exit ("far" or "side") a trial's end names (None if it did not get
+    through)."""
+    return next((k for k, e in EXITS.items() if end == f"{THROUGH} past {e}"), None)
+
+
 def outcome(end: str, stalled: bool) -> str:
     """One of OUTCOMES, from the trial's end and its last periods."""
-    if end == THROUGH:
+    if end == THROUGH or exit_of(end) is not None:
         return "through"
     if end == BACKED_OUT:
         return "backed out"
@@ -120,11 +144,34 @@ def torques(log: Path, after: float) -> tuple[float, float]:
     return peak, (at / n if n else 0.0)
 
 
+def constants_of(opts) -> dict[str, dict]:
+    """--constants FILE.toml: a table of constants per controller name, over the registry's
+    defaults and the calibrated friction offset, e.g. `[serpenoid]` / `eta = 1.0`."""
+    path = getattr(opts, "constants", None)
+    if not path:
+        return {}
+    from controller.registry import build, parse_toml
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ValueError(f"--constants {path}: cannot read it ({exc.strerror})") from None
+    tables = parse_toml(text, path)
+    for name, table in tables.items():
+        if not isinstance(table, dict):
+            raise ValueError(f"--constants {path}: {name} must be a table ([{name}])")
+        try:
+            build(name, table)  # an unknown controller, key or value: named now
+        except ValueError as exc:
+            raise ValueError(f"--constants {path}: [{name}]: {exc}") from None
+    return tables  # tables of controllers the run does not have are left unused
+
+
 def run(trial: Trial) -> dict:
     p = trial.params
     c, seed = p["controller"], p["seed"]
     offsets = load_offsets()
     constants = {"friction_offset": offsets[c]} if c in offsets else {}
+    constants.update(p.get("constants") or {})
     board = seed is not None
     world = f"pegs:{seed}" if board else "free"
     log = Path(trial.out) / "logs" / f"{c}-{'seed' + str(seed) if board else 'free'}.mcap"
@@ -139,6 +186,7 @@ def trial_metrics(s: dict, log: Path) -> dict:
     """A board trial's metrics, from the daemon's summary `s` and its log (the torques)."""
     peak, at_limit = torques(log, RAMP)
     return {"outcome": outcome(s["reason"], s["stalled"]), "end": s["reason"],
+            "exit": exit_of(s["reason"]),
             "time_s": s["control_time_s"], "cycles": s["cycles"],
             "progress_m": s["progress_m"],
             "progress_per_cycle_m": s["progress_m"] / s["cycles"] if s["cycles"] else None,
@@ -167,6 +215,9 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
                     "cycles_per_m": _column(rows, "cycles_per_m"),
                     "cycles_per_m_median": median(_column(rows, "cycles_per_m")),
                     "outcomes": {o: sum(r["outcome"] == o for r in rows) for o in OUTCOMES},
+                    "through_far_side": sum(r.get("exit") == "far" for r in rows),
+                    "time_through_s": median([r["time_s"] for r in rows
+                                              if r["outcome"] == "through"]),
                     "trial_outcomes": [r["outcome"] for r in rows],
                     "stalled_fraction": float(np.nanmean(_column(rows, "stalled_fraction"))),
                     "trial_stalled_fraction": _column(rows, "stalled_fraction"),
@@ -194,7 +245,7 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
            "trials": results}
     out.mkdir(parents=True, exist_ok=True)
     (out / "fig10.json").write_text(json.dumps(doc, indent=2) + "\n")
-    columns = ["controller", "seed", "world", "outcome", "progress_m", "progress_per_cycle_m",
+    columns = ["controller", "seed", "world", "outcome", "exit", "progress_m", "progress_per_cycle_m",
                "cycles", "distance_m", "cycles_per_m", "path_length_m", "stalled_fraction",
                "peak_torque_nm", "time_at_torque_limit", "time_s", "end"]
     with open(out / "fig10.csv", "w", newline="") as f:
@@ -219,9 +270,10 @@ def markdown(doc: dict) -> str:
              f"{doc['trial_time_s']:g} s. Progress per cycle in cm (higher is better); "
              "cycles per metre is section VI's metric over the period-sampled path.", "",
              "| controller | progress per cycle, mean | sd | trials | cycles/m, median | "
-             "through / timed out / stalled / backed out | periods stalled | peak torque | "
+             "through / timed out / stalled / backed out | through the far side | "
+             "time through, median | periods stalled | peak torque | "
              "time at torque limit | drift on the free floor, per cycle |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c, row in doc["table"].items():
         trials = ", ".join(f"{cm * x:+.1f}" for x in row["progress_per_cycle"])
         outcomes = " / ".join(str(row["outcomes"][o]) for o in OUTCOMES)
@@ -229,6 +281,7 @@ def markdown(doc: dict) -> str:
         lines.append(f"| {c} | {cm * row['progress_per_cycle_mean']:+.2f} | "
                      f"{cm * row['progress_per_cycle_sd']:.2f} | {trials} | "
                      f"{_fmt(row['cycles_per_m_median'], '.1f')} | {outcomes} | "
+                     f"{row['through_far_side']} | {_fmt(row['time_through_s'], '.1f')} s | "
                      f"{100 * row['stalled_fraction']:.0f} % | {row['peak_torque_nm']:.2f} N m | "
                      f"{100 * row['time_at_torque_limit']:.1f} % | "
                      + (f"{cm * drift:+.2f} |" if drift is not None else "- |"))

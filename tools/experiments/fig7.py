@@ -15,6 +15,8 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
+
 from .runner import Trial
 from .stats import mean_sd, median, paired_permutation
 from .world3d import run_3d
@@ -23,6 +25,34 @@ CONTROLLERS = {"torsional-windows": ("torsional-windows", {}),
                "torsional-held": ("torsional-windows", {"compliant": []}),
                "serpenoid": ("serpenoid", {})}
 SEED, TIME = 2000, 60.0
+OVER = "over the pile"  # the end of a trial whose front half passed the pile's far edge
+
+
+def names(opts) -> list[str]:
+    """fig7's three runs, or --controllers: any of them or any snake18 registry name."""
+    if not getattr(opts, "controllers", None):
+        return list(CONTROLLERS)
+    from controller.registry import describe
+    chosen = [n.strip() for n in opts.controllers.split(",") if n.strip()]
+    for n in chosen:
+        if n not in CONTROLLERS and describe(n).robot != "snake18":
+            raise ValueError(f"--controllers: {n} is a {describe(n).robot} controller")
+    return chosen
+
+
+def far_edge(world: str) -> float:
+    """The largest x any rock of the pile reaches: its centre's x plus its half-diagonal."""
+    from sim.mujoco.worlds import parse_world_3d
+    rocks = parse_world_3d(world).rocks
+    return max(r.centre[0] + float(np.hypot(r.half[0], r.half[1])) for r in rocks)
+
+
+def over_the_pile(edge: float):
+    """The end condition: every module of the front half beyond the pile's far edge."""
+    def ended(backend) -> str | None:
+        front = backend.module_positions()[: backend.n // 2]
+        return OVER if front[:, 0].min() > edge else None
+    return ended
 
 
 def trials(opts) -> list[Trial]:
@@ -30,17 +60,20 @@ def trials(opts) -> list[Trial]:
     return [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
                                            "time": opts.time or TIME}, str(opts.out),
                   seconds=opts.time or TIME)
-            for s in range(seed, seed + (opts.trials or 5)) for c in CONTROLLERS]
+            for s in range(seed, seed + (opts.trials or 5)) for c in names(opts)]
 
 
 def run(trial: Trial) -> dict:
     p = trial.params
-    name, constants = CONTROLLERS[p["controller"]]
+    name, constants = CONTROLLERS.get(p["controller"], (p["controller"], {}))
     log = Path(trial.out) / "logs" / f"{p['controller']}-seed{p['seed']}.mcap"
     first = p["seed"] == SEED and p["controller"] == "torsional-windows"
-    summary, _, how = run_3d(name, constants, f"rocks:{p['seed']}", p["time"] - 1.0, log,
-                             picture_at=p["time"] - 0.2 if first else None)
+    world = f"rocks:{p['seed']}"
+    summary, _, how = run_3d(name, constants, world, p["time"] - 1.0, log,
+                             picture_at=p["time"] - 0.2 if first else None,
+                             until=over_the_pile(far_edge(world)))
     return {"controller": p["controller"], "seed": p["seed"],
+            "over": summary["reason"] == OVER,
             "progress_m": summary["progress_m"], "stuck": summary["stalled"],
             "cycles": summary["cycles"], "cycles_per_m": summary["cycles_per_m"],
             "distance_m": summary["distance_m"], "path_length_m": summary["path_length_m"],
@@ -53,7 +86,7 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
     out = Path(opts.out)
     out.mkdir(parents=True, exist_ok=True)
     by = {c: sorted((r for r in results if r["controller"] == c), key=lambda r: r["seed"])
-          for c in CONTROLLERS}
+          for c in names(opts)}
     table = {}
     for c, rows in by.items():
         progress = [r["progress_m"] for r in rows]
@@ -61,9 +94,10 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
         table[c] = {"progress_mean": mean_sd(progress)[0], "progress_sd": mean_sd(progress)[1],
                     "cycles_per_m_median": median(cpm),
                     "stuck": sum(r["stuck"] for r in rows), "n": len(rows),
+                    "over": sum(r["over"] for r in rows),
                     "progress": progress}
     comparisons = []
-    for c in ("torsional-windows", "torsional-held"):
+    for c in [c for c in by if c != "serpenoid" and "serpenoid" in by]:
         diff, p = paired_permutation([r["progress_m"] for r in by[c]],
                                      [r["progress_m"] for r in by["serpenoid"]])
         comparisons.append({"pair": f"{c} - serpenoid", "progress_difference_m": diff,
@@ -72,9 +106,10 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
     (out / "fig7.json").write_text(json.dumps(doc, indent=2) + "\n")
     with open(out / "fig7.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["controller", "seed", "progress_m", "stuck", "cycles_per_m", "distance_m"])
+        w.writerow(["controller", "seed", "progress_m", "over", "stuck", "cycles_per_m",
+                    "distance_m"])
         for r in results:
-            w.writerow([r["controller"], r["seed"], r["progress_m"], r["stuck"],
+            w.writerow([r["controller"], r["seed"], r["progress_m"], r["over"], r["stuck"],
                         r["cycles_per_m"], r["distance_m"]])
     import matplotlib
     matplotlib.use("Agg")

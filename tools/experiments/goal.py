@@ -10,11 +10,13 @@ standing in for localisation); the bearing error alpha to the goal gives
 kappa = -GAIN sin(alpha), clipped to the steering limit (kappa > 0 turns the snake clockwise,
 docs/daemon.md, "Steering").
 
-Three conditions on the same boards `pegs:SEED+i`, goal GOAL_AHEAD m ahead of the start and
+Four conditions on the same boards `pegs:SEED+i`, goal GOAL_AHEAD m ahead of the start and
 GOAL_SIDE m to one side (alternating by board):
 - `open-loop-heading`: nine-windows, never steered (the heading it starts with);
 - `steered-open-loop`: the same nine-window shape without compliance, steered;
-- `steered-nine-windows`: nine-windows with its compliance, steered.
+- `steered-nine-windows`: nine-windows with its compliance, steered;
+- `steered-obstacle-aided`: the obstacle-aided gait (docs/controller.md), steered: its
+  unjamming turn adds to the planner's kappa.
 Reported: success (the centre of mass within REACH of the goal within the time), the time to
 the goal from the end of the ramp-in, and the path length of the centre of mass (its 0.5 s
 samples at the planner's ticks) to the goal, and over the whole run.
@@ -35,7 +37,8 @@ from .runner import Trial
 
 CONDITIONS = {"open-loop-heading": ("nine-windows", {}, False),
               "steered-open-loop": ("nine-windows", {"compliant": []}, True),
-              "steered-nine-windows": ("nine-windows", {}, True)}
+              "steered-nine-windows": ("nine-windows", {}, True),
+              "steered-obstacle-aided": ("obstacle-aided", {}, True)}
 SEED, BOARDS, TIME = 1100, 10, 90.0  # fig10's boards
 PLAN_EVERY = 0.5  # s of the run between the planner's steps
 GOAL_AHEAD, GOAL_SIDE = 0.5, 0.25  # m from the starting centre of mass

@@ -57,7 +57,7 @@ AXES = {a.name: a for a in (
     Axis("peg_friction", "sleeve-to-peg Coulomb friction", PEG_FRICTION, -1e-12, 2.0),
     Axis("ground_friction", "ground Coulomb friction", GROUND_FRICTION, 0.0, 2.0),
 )}
-METRICS = ("outcome", "end", "time_s", "cycles", "progress_m", "progress_per_cycle_m",
+METRICS = ("outcome", "end", "exit", "time_s", "cycles", "progress_m", "progress_per_cycle_m",
            "distance_m", "cycles_per_m", "path_length_m", "stalled_fraction", "stalled",
            "peak_torque_nm", "time_at_torque_limit")
 PARAMS = ("controller", "seed", "time", *AXES, "constants")

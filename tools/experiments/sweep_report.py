@@ -16,7 +16,8 @@ serpenoid ran:
   progress says which way (docs/experiments.md, "The regime map").
 
 Figures (matplotlib), for a grid of one or two axes: `stall.png` (the open loop's stall
-fraction), `relative_cycles_per_m.png` and `relative_progress.png` (one heatmap per
+fraction), `through.png` (every controller's share of trials through the pegs, the open
+loop's too), `relative_cycles_per_m.png` and `relative_progress.png` (one heatmap per
 controller, the significant cells boxed). `report.json` holds the numbers.
 """
 
@@ -84,6 +85,8 @@ def summarise(rows: list[dict], axes: dict[str, list[float]]) -> dict:
             stats = {"trials": len(done), "pairs": len(pairs),
                      "stall_fraction": float(np.mean([bool(x["metric.stalled"]) for x in done]))
                      if done else None,
+                     "through_fraction": float(np.mean([x["metric.outcome"] == "through"
+                                                         for x in done])) if done else None,
                      "cycles_per_m_median": _median([x["metric.cycles_per_m"] for x in done])}
             if c != REFERENCE and len(pairs) >= 2:
                 logs = np.log([a / b for a, b in pairs])
@@ -190,6 +193,25 @@ class _Heatmaps:
         fig.colorbar(im, ax=ax)
         return self.save(fig, "stall.png")
 
+    def through(self, controllers: list[str]) -> str:
+        """Each controller's share of trials through the pegs, a heatmap each."""
+        import matplotlib.pyplot as plt
+        cols = min(3, len(controllers))
+        nrows = math.ceil(len(controllers) / cols)
+        fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+        for k, c in enumerate(controllers):
+            ax = axs[k // cols][k % cols]
+            g = self.grid(lambda e: e["controllers"].get(c, {}).get("through_fraction"))
+            im = ax.imshow(g, origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
+            for (i, j), v in np.ndenumerate(g):
+                if np.isfinite(v):
+                    ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=7, color="w")
+            self.frame(ax, f"{c}: through")
+            fig.colorbar(im, ax=ax)
+        for k in range(len(controllers), nrows * cols):
+            axs[k // cols][k % cols].axis("off")
+        return self.save(fig, "through.png")
+
     def panel(self, others: list[str], spec: tuple) -> str:
         import matplotlib.pyplot as plt
         from matplotlib.colors import LogNorm, Normalize
@@ -232,7 +254,8 @@ def figures(summary: dict, folder: Path) -> list[str]:
         return []
     maps = _Heatmaps(summary, folder)
     others = [c for c in summary["controllers"] if c != REFERENCE]
-    return [maps.stall()] + ([maps.panel(others, spec) for spec in PANELS] if others else [])
+    return [maps.stall(), maps.through(summary["controllers"])] + (
+        [maps.panel(others, spec) for spec in PANELS] if others else [])
 
 
 def report(folder: str | Path) -> dict:

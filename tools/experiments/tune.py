@@ -10,9 +10,13 @@ trials, then judged on boards the search never saw (`sea experiment tune`).
    rerun draws the same sets; each set runs on every training board. Ray Tune would add a
    scheduler built for long training runs with early stopping; these trials are short,
    independent and equal, and a fixed random budget is what "the same budget for every
-   controller" means most plainly. A set's score is its mean progress per cycle over the
-   training boards (fig10's paired metric, higher is better; a trial with no whole cycle
-   scores 0).
+   controller" means most plainly. A set's score (`score`) is the share of its training
+   trials that got through the pegs, then its mean progress per cycle (fig10's paired metric)
+   as a tie-break worth less than one trial more through; a set whose trials spent over 5 %
+   of their control cycles with some module at its torque limit scores 1 less, so that
+   shaking through the pegs does not win (docs/experiments.md, "A tuned comparison"). With
+   `--constants FILE.toml`, every set of a controller (its defaults too) starts from that
+   file's table for it, e.g. the wavelength.
 2. **Judging**: the best set of each controller, its defaults and the open-loop serpenoid on
    the judging seeds, which only the command line gives (there is no default that the search
    could see), and which must not overlap the training seeds.
@@ -84,9 +88,17 @@ def candidates(controller: str, count: int, seed: int = SEARCH_SEED) -> list[dic
     return out
 
 
+AT_LIMIT_MAX = 0.05  # a set whose trials spend more of their time at the torque limit loses 1
+TIE_BREAK = 0.04  # the weight of progress per cycle (m, within +-1): under one trial in 20
+
+BASE: dict[str, dict] = {}  # --constants: every set of a controller starts from its table
+
+
 def constants(controller: str, draw: dict) -> dict:
-    """A draw as the registry's constants: the offset scale applied to the calibrated offset."""
-    out = {k: v for k, v in draw.items() if k != "offset_scale"}
+    """A draw as the registry's constants, over BASE's table for the controller: the offset
+    scale applied to the calibrated offset."""
+    out = dict(BASE.get(controller, {}))
+    out.update({k: v for k, v in draw.items() if k != "offset_scale"})
     if "offset_scale" in draw:
         out["friction_offset"] = round(load_offsets()[controller] * draw["offset_scale"], 6)
     return out
@@ -106,8 +118,14 @@ def search_trials(controllers, train: list[int], budget: int, time: float, out: 
 
 
 def score(rows: list[dict]) -> float:
-    """Mean progress per cycle over a set's training trials (no whole cycle: 0)."""
-    return float(np.mean([r["metric.progress_per_cycle_m"] or 0.0 for r in rows]))
+    """A set's training score: the share of its trials through the pegs, plus TIE_BREAK times
+    its mean progress per cycle (m, clipped to +-1; no whole cycle: 0), less 1 if its trials
+    spent over AT_LIMIT_MAX of their control cycles at the torque limit."""
+    through = np.mean([r["metric.outcome"] == "through" for r in rows])
+    rate = np.mean([r["metric.progress_per_cycle_m"] or 0.0 for r in rows])
+    at_limit = np.mean([r["metric.time_at_torque_limit"] or 0.0 for r in rows])
+    return float(through + TIE_BREAK * np.clip(rate, -1.0, 1.0)
+                 - (1.0 if at_limit > AT_LIMIT_MAX else 0.0))
 
 
 def best(plan: dict, done: dict) -> dict:
@@ -129,11 +147,11 @@ def best(plan: dict, done: dict) -> dict:
 
 def judge_trials(tuned: dict, judge: list[int], time: float, out: str) -> list[Trial]:
     """The tuned sets, the defaults and the open loop on the judging boards."""
-    trials = [_trial(REFERENCE, {}, s, time, out) for s in judge]
+    trials = [_trial(REFERENCE, constants(REFERENCE, {}), s, time, out) for s in judge]
     for c, t in tuned.items():
         trials += [_trial(c, t["constants"], s, time, out) for s in judge]
-        if t["constants"]:
-            trials += [_trial(c, {}, s, time, out) for s in judge]
+        if t["constants"] != constants(c, {}):
+            trials += [_trial(c, constants(c, {}), s, time, out) for s in judge]
     return trials
 
 
@@ -141,7 +159,8 @@ def write_toml(folder: Path, controller: str, result: dict, train, judge, budget
     folder.mkdir(parents=True, exist_ok=True)
     lines = [f"# {controller} tuned by `sea experiment tune`: random search, {budget} trials on "
              f"training boards {train}; judged on {judge}",
-             f"# training score (mean progress per cycle, m): {result['score']:.5f}",
+             f"# training score (share through, progress per cycle as a tie-break, torque "
+             f"limit penalised; tune.score): {result['score']:.5f}",
              f'controller = "{controller}"']
     lines += [f"{k} = {float(v)!r}" for k, v in sorted(result["constants"].items())]
     path = folder / f"{controller}.toml"
@@ -159,15 +178,23 @@ def judged(rows: dict, tuned: dict, judge: list[int], time: float, out: str) -> 
     def at_limit(c, consts):  # the share of control cycles with a module at its torque limit
         return float(np.mean(series(c, consts, "time_at_torque_limit") or [0.0]))
 
-    ref = series(REFERENCE, {})
+    def through(c, consts):  # how many of the judging boards it got through
+        keys = [_trial(c, consts, s, time, out).key for s in judge]
+        return sum(rows[k]["metric.outcome"] == "through" for k in keys if k in rows)
+
+    base = constants(REFERENCE, {})
+    ref = series(REFERENCE, base)
     table = {REFERENCE: {"mean": mean_sd(ref)[0], "sd": mean_sd(ref)[1], "n": len(ref),
-                         "at_torque_limit": at_limit(REFERENCE, {})}}
+                         "at_torque_limit": at_limit(REFERENCE, base),
+                         "through": through(REFERENCE, base)}}
     for c, t in tuned.items():
-        mine, default = series(c, t["constants"]), series(c, {})
+        plain = constants(c, {})
+        mine, default = series(c, t["constants"]), series(c, plain)
         row = {"mean": mean_sd(mine)[0], "sd": mean_sd(mine)[1], "n": len(mine),
                "default_mean": mean_sd(default)[0], "constants": t["constants"],
                "at_torque_limit": at_limit(c, t["constants"]),
-               "default_at_torque_limit": at_limit(c, {})}
+               "default_at_torque_limit": at_limit(c, plain),
+               "through": through(c, t["constants"]), "default_through": through(c, plain)}
         if len(mine) == len(ref):
             d, p = paired_permutation(mine, ref)
             row.update(over_open_loop=d, p_open_loop=p, wins=int(sum(

@@ -11,11 +11,12 @@ from .session import daemon_run
 
 def run_3d(controller: str, constants: dict, world: str, duration: float, log: Path, *,
            robot: str = "snake18", ramp: float = 1.0, sample: Callable | None = None,
-           picture_at: float | None = None,
-           view: dict | None = None) -> tuple[dict, list, str | None]:
+           picture_at: float | None = None, view: dict | None = None,
+           until: Callable | None = None) -> tuple[dict, list, str | None]:
     """The daemon's summary, `sample(backend)` every 0.1 s of the run, and how the picture
-    `log`.png (taken at `picture_at` s) was made. The daemon itself places the hexapod
-    standing in the controller's nominal stance."""
+    `log`.png (taken at `picture_at` s) was made; `until(backend)`, checked as often, ends the
+    run with its reason. The daemon itself places the hexapod standing in the controller's
+    nominal stance."""
     samples: list = []
     pictures: list[str] = []
 
@@ -25,7 +26,7 @@ def run_3d(controller: str, constants: dict, world: str, duration: float, log: P
         if picture_at is not None and not pictures and backend.time >= picture_at:
             from sim.mujoco.render import picture
             pictures.append(picture(backend, log.with_suffix(".png"), **(view or {})))
-        return None
+        return until(backend) if until is not None else None
 
     summary = daemon_run(controller, constants, world, duration, log, robot=robot, ramp=ramp,
                          until=watch)
