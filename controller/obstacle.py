@@ -1,5 +1,5 @@
 """The obstacle-aided gait: travelling windows with directional compliance and an unjamming
-mode, from joint torques alone (docs/controller.md, "obstacle-aided").
+mode, from joint torques alone (docs/controller.md, "The obstacle-aided gait").
 
     F_sigma = DirectionalForce(J^T tau_ext - F_offset)        (eq. 10's force, weighed)
     sigma_d <- eq. (10);  windows recirculate (eq. 16)
@@ -25,7 +25,8 @@ from .unjam import Unjam
 
 class ObstacleAided(ShapeController):
     """A `ShapeController` (so the command channel's kappa, omega and A0 steer it as any
-    shape gait) whose setpoints also carry the unjamming turn kappa_u on `driven` joints."""
+    shape gait) whose setpoints also carry the unjamming turn kappa_u on the joints its
+    windows drive."""
 
     def __init__(self, shape: Embedded, dynamics: ShapeDMP | None, unjam: Unjam, *,
                  name: str = "", robot: str = ""):
