@@ -77,9 +77,11 @@ def test_periodicity_is_zero_for_repeating_torques_and_one_for_unrelated_ones():
 
 def test_periodicity_starts_as_moving_and_restarts_on_a_new_step_length():
     p = Periodicity(3, 1.0)
-    for _ in range(150):
-        assert p.update(np.ones(3), 0.01) == 1.0 or p.elapsed > 0
-    assert not p.ready  # one period recorded, half a memory compared
+    for _ in range(100):  # one period recorded, nothing to compare yet: "moving"
+        assert p.update(np.ones(3), 0.01) == 1.0 and p.elapsed == 0.0
+    for _ in range(50):
+        p.update(np.ones(3), 0.01)
+    assert p.q == 0.0 and not p.ready  # they repeat, but only half a memory is compared
     p.update(np.ones(3), 0.02)
     assert p.q == 1.0 and p.elapsed == 0.0
     with pytest.raises(ValueError, match="period"):

@@ -110,7 +110,8 @@ def exit_side(backend) -> str:
     """Where the front half left the pegs: its centroid beyond the last pegs' x ("far"),
     before the first pegs' x ("entry"), or else beside them ("side")."""
     world = backend.world
-    front = world.module_positions()[: len(world.module_positions()) // 2].mean(axis=0)
+    modules = world.module_positions()
+    front = modules[: len(modules) // 2].mean(axis=0)
     x = world.pegs.centres[:, 0]
     return "far" if front[0] > x.max() else "entry" if front[0] < x.min() else "side"
 
@@ -123,7 +124,7 @@ def exit_of(end: str) -> str | None:
 
 def outcome(end: str, stalled: bool) -> str:
     """One of OUTCOMES, from the trial's end and its last periods."""
-    if end == THROUGH or exit_of(end) is not None:
+    if exit_of(end) is not None:
         return "through"
     if end == BACKED_OUT:
         return "backed out"

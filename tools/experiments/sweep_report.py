@@ -193,14 +193,23 @@ class _Heatmaps:
         fig.colorbar(im, ax=ax)
         return self.save(fig, "stall.png")
 
+    @staticmethod
+    def panels(count: int):
+        """A figure of `count` heatmap panels, three to a row: (figure, their axes); the
+        row's spare axes are hidden."""
+        import matplotlib.pyplot as plt
+        cols = min(3, count)
+        nrows = math.ceil(count / cols)
+        fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+        flat = [ax for row in axs for ax in row]
+        for ax in flat[count:]:
+            ax.axis("off")
+        return fig, flat[:count]
+
     def through(self, controllers: list[str]) -> str:
         """Each controller's share of trials through the pegs, a heatmap each."""
-        import matplotlib.pyplot as plt
-        cols = min(3, len(controllers))
-        nrows = math.ceil(len(controllers) / cols)
-        fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
-        for k, c in enumerate(controllers):
-            ax = axs[k // cols][k % cols]
+        fig, axes = self.panels(len(controllers))
+        for ax, c in zip(axes, controllers):
             g = self.grid(lambda e: e["controllers"].get(c, {}).get("through_fraction"))
             im = ax.imshow(g, origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
             for (i, j), v in np.ndenumerate(g):
@@ -208,12 +217,9 @@ class _Heatmaps:
                     ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=7, color="w")
             self.frame(ax, f"{c}: through")
             fig.colorbar(im, ax=ax)
-        for k in range(len(controllers), nrows * cols):
-            axs[k // cols][k % cols].axis("off")
         return self.save(fig, "through.png")
 
     def panel(self, others: list[str], spec: tuple) -> str:
-        import matplotlib.pyplot as plt
         from matplotlib.colors import LogNorm, Normalize
         from matplotlib.patches import Rectangle
         name, key, mark, title, cmap, log, fmt, caption = spec
@@ -224,11 +230,8 @@ class _Heatmaps:
             lim = max([abs(e["controllers"].get(c, {}).get(key) or 0) * scale
                        for e in self.summary["cells"] for c in others] + [1e-3])
             norm = Normalize(-lim, lim)
-        cols = min(3, len(others))
-        nrows = math.ceil(len(others) / cols)
-        fig, axs = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
-        for k, c in enumerate(others):
-            ax = axs[k // cols][k % cols]
+        fig, axes = self.panels(len(others))
+        for ax, c in zip(axes, others):
             stats = lambda e: e["controllers"].get(c, {})  # noqa: E731
             g = self.grid(lambda e: _scaled(stats(e).get(key), scale))
             im = ax.imshow(g, origin="lower", cmap=cmap, norm=norm, aspect="auto")
@@ -242,8 +245,6 @@ class _Heatmaps:
                     ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, lw=2, ec="k"))
             self.frame(ax, f"{c}: {title}")
             fig.colorbar(im, ax=ax)
-        for k in range(len(others), nrows * cols):
-            axs[k // cols][k % cols].axis("off")
         fig.suptitle(f"{caption}; boxed: p < {ALPHA:g}", fontsize=9)
         return self.save(fig, name)
 
