@@ -291,6 +291,43 @@ def test_a_planner_steps_a_synchronised_run_tick_by_tick(tmp_path):
     assert [t for t, _ in taken] == [0.5 * k for k in range(1, 8)]  # each at its own tick
 
 
+def test_a_socket_path_longer_than_sun_path_still_serves_and_refuses_a_second(tmp_path):
+    """A CI run's pytest folder put the goal experiment's socket at 108 bytes, one past what a
+    Unix socket address holds: the server bound it (through its short staging name), the
+    client could not connect. Both sides reach such a path now, and a live server on it is
+    found busy, not unlinked as if it were stale."""
+    from tools.daemon.commands import CommandServer, CommandSocketBusy
+    deep = tmp_path / ("d" * 60) / ("e" * 30)
+    deep.mkdir(parents=True)
+    path = deep / "steered-obstacle-aided-seed1100.sock"
+    assert len(str(path)) > 107
+    server = CommandServer(path, SteeredController(build("serpenoid")))
+    try:
+        with SteerClient(str(path)) as client:
+            assert client.get()["ok"]
+        with pytest.raises(CommandSocketBusy):
+            CommandServer(path, SteeredController(build("serpenoid")))
+        assert path.exists()
+    finally:
+        server.close()
+    assert not path.exists()
+
+
+def test_a_synchronised_run_whose_planner_is_silent_goes_on_without_it(tmp_path, monkeypatch):
+    """--command-sync with no planner stepping: after SYNC_WAIT the run goes on unsynchronised
+    (it used to divide by the sync period it had just dropped), and says so on /command."""
+    from tools.daemon import commands
+    from tools.daemon.session import Session, run_session
+    monkeypatch.setattr(commands, "SYNC_WAIT", 0.3)
+    s = Session(build("serpenoid"), sim="free", duration=1.5, ramp=0.2,
+                log=str(tmp_path / "silent.mcap"), command_socket=str(tmp_path / "s.sock"),
+                command_sync=0.5)
+    assert run_session(s)["exit"] == 0
+    records = [m for _, _, m in read_messages(tmp_path / "silent.mcap", {"/command"})]
+    assert len(records) == 1 and not records[0]["accepted"]
+    assert "no planner stepped the run" in records[0]["reason"]
+
+
 def test_the_planners_heading_and_pursuit_signs():
     from tools.experiments.goal import heading, pursue
     body = np.column_stack([np.linspace(0.0, -1.0, 18), np.zeros(18)])  # head at +x

@@ -13,6 +13,8 @@ import json
 import socket
 from collections.abc import Iterator
 
+from tools.unix_path import connect
+
 
 class SteerRefused(ValueError):
     """The daemon refused the command (whole): the reason is the message."""
@@ -24,7 +26,7 @@ class SteerClient:
         self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         self._sock.settimeout(timeout)
         try:
-            self._sock.connect(path)
+            connect(self._sock, path)
         except OSError as exc:
             self._sock.close()
             raise OSError(exc.errno, f"no daemon answers on {path} ({exc.strerror}): is `sea "

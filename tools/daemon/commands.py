@@ -32,6 +32,8 @@ import threading
 import time
 from pathlib import Path
 
+from tools.unix_path import bind, connect
+
 MAX_REQUEST = 64 * 1024  # bytes of one request line
 SYNC_WAIT = 60.0  # s a synchronised run waits at a tick for its planner
 
@@ -84,12 +86,13 @@ class CommandServer:
                                         "--command-socket another path")
             probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
             try:
-                probe.connect(self.path)
-            except OSError:  # nobody answers: a daemon that died left it
+                connect(probe, self.path)
+            except ConnectionRefusedError:  # nobody answers: a daemon that died left it
                 os.unlink(self.path)
             else:
-                probe.close()
                 raise _busy(self.path)
+            finally:
+                probe.close()
         # Bound and listening under a name of its own first, then linked to the path: the
         # path appears only once it accepts (a client that connects as soon as it sees the
         # file is never refused), and link() fails where another daemon got there first.
@@ -98,7 +101,7 @@ class CommandServer:
         sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         old = os.umask(0o177)  # the socket is created 0600: this user only
         try:
-            sock.bind(staging)
+            bind(sock, staging)
         except BaseException:
             sock.close()
             raise
@@ -127,9 +130,10 @@ class CommandServer:
         self.t = t
         self._apply()
         if self.sync is not None and t + 1e-9 >= self._next_tick:
-            self._pause()
+            sync = self.sync
+            self._pause()  # sets self.sync to None if no planner stepped in time
             self._apply()  # what the step brought
-            self._next_tick += self.sync * max(1, round((t - self._next_tick) / self.sync) + 1)
+            self._next_tick += sync * max(1, round((t - self._next_tick) / sync) + 1)
         with self._lock:
             out, self._log = self._log, []
         return out
