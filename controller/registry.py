@@ -27,7 +27,7 @@ from .cpg import CPGController, LampreyCPG, fit_serpenoid
 from .interface import Controller
 from .shape_controller import ShapeController
 from .shapes import (HexapodLegs, HexapodStance, LinearSerpenoid, Serpenoid, ShapeFunction,
-                     TwistedWindows, WindowedSerpenoid, in_plane)
+                     SidewindingWindows, TwistedWindows, WindowedSerpenoid, in_plane)
 
 
 @dataclass(frozen=True)
@@ -315,6 +315,31 @@ def _torsional(v):
                            normalise=v["normalise"])
     phis = [n for n in shape.names if n.startswith("phi")]
     return ShapeController(shape, _dmp(v, shape, phis))
+
+
+SIDEWINDING = {
+    "n_windows": Key(6, "count", "W, travelling windows tiling the body (eqs. 13-16)"),
+    "lift": Key(0.45, "number", "B0, rad: the out-of-plane wave's nominal amplitude (chosen "
+                                "on training piles)"),
+    "delta": Key(-math.pi / 2, "number", "the out-of-plane wave's phase against the in-plane "
+                                         "one, rad (-pi/2 or pi/2: which way across the body)"),
+}
+
+
+@_register("sidewinding", "snake18",
+           "travelling windows in both planes, the vertical wave a quarter period behind "
+           "(controller.shapes.sidewinding); held by default, the A_k may be made compliant "
+           "(eq. 10)",
+           {**WAVE, "eta": Key(1.0, "number", "spatial frequency: waves along the body (eq. 11); "
+                                              "1.0 chosen on training piles"),
+            "omega": Key(3.0, "number", "temporal frequency, rad/s (eq. 11); 3.0 chosen on "
+                                        "training piles")},
+           WINDOWS, DMP, FRICTION, SIDEWINDING)
+def _sidewinding(v):
+    shape = SidewindingWindows(v["modules"], v["eta"], v["omega"], v["n_windows"], v["psi"],
+                               amplitude=v["amplitude"], lift=v["lift"], delta=v["delta"],
+                               first_centre=v["first_centre"], normalise=v["normalise"])
+    return ShapeController(shape, _dmp(v, shape, [], friction_offset=v["friction_offset"]))
 
 
 @_register("hexapod-anti-compliant", "hexapod12",

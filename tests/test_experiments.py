@@ -241,11 +241,54 @@ def test_fig10_takes_constants_per_controller_and_names_a_bad_table(tmp_path):
         fig10.trials(SimpleNamespace(**{**vars(opts), "constants": str(bad)}))
 
 
+def test_fig7_takes_constants_over_its_own_runs(tmp_path, capsys):
+    from types import SimpleNamespace
+    from tools.experiments import fig7
+    good = tmp_path / "c.toml"
+    good.write_text("[sidewinding]\nomega = 2.5\n[torsional-windows]\neta = 1.2\n")
+    opts = SimpleNamespace(time=None, seed=2200, trials=1, out=str(tmp_path),
+                           controllers="sidewinding,torsional-windows,serpenoid",
+                           constants=str(good))
+    params = {t.key: t.params for t in fig7.trials(opts)}
+    assert params["sidewinding/seed2200"]["constants"] == {"omega": 2.5}
+    assert params["torsional-windows/seed2200"]["constants"] == {"eta": 1.2}
+    assert params["serpenoid/seed2200"]["constants"] == {}
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[sidewinding]\nlift = -\n")
+    with pytest.raises(ValueError, match=r"bad.toml"):
+        fig7.trials(SimpleNamespace(**{**vars(opts), "constants": str(bad)}))
+    assert main(["experiment", "fig7", "--constants", str(bad), "--trials", "1",
+                 "--out", str(tmp_path), "--no-progress"]) == 2  # the command line takes it
+    assert "bad.toml" in capsys.readouterr().err
+
+
 def test_a_trials_end_says_where_the_front_half_left_the_pegs():
     assert fig10.exit_of(f"{fig10.THROUGH} past the far side") == "far"
     assert fig10.exit_of(f"{fig10.THROUGH} past a side") == "side"
     assert fig10.exit_of(fig10.BACKED_OUT) is None
     assert fig10.outcome(f"{fig10.THROUGH} past a side", stalled=False) == "through"
+
+
+def test_a_pile_trial_ends_over_only_past_the_far_edge_between_its_sides():
+    """Sidewinding on open ground runs in wide circles: a snake that left a pile by a side and
+    came round outside the rocks to beyond the far edge has not crossed it (seen in the first
+    judging run's pictures, docs/experiments.md)."""
+    from types import SimpleNamespace
+    from tools.experiments import fig7
+    ended = fig7.pile_exit((-2.0, 1.6, -0.7, 0.7))
+
+    def at(x, y):  # the front half lying along x from (x, y), the back half behind it
+        xs = np.r_[x + 0.06 * np.arange(9), x - 0.06 * np.arange(1, 10)]
+        pos = np.column_stack([xs, np.full(18, y), np.zeros(18)])
+        return SimpleNamespace(n=18, module_positions=lambda: pos)
+
+    assert ended(at(0.0, 0.0)) is None  # among the rocks
+    assert ended(at(1.7, 0.2)) == fig7.OVER
+    assert ended(at(1.7, -5.0)) == fig7.LEFT_BY_A_SIDE  # came round outside the pile
+    assert ended(at(-1.0, 0.9)) == fig7.LEFT_BY_A_SIDE
+    assert ended(at(-3.0, 0.0)) == fig7.BACKED_OUT
+    x_min, x_max, y_min, y_max = fig7.pile_box("rocks:2200")
+    assert x_max == fig7.far_edge("rocks:2200") and x_min < -1.5 and y_min < 0 < y_max
 
 
 def test_the_piles_far_edge_is_past_every_rocks_corner():

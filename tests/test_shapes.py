@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from controller.shapes import (Embedded, HexapodLegs, LinearSerpenoid, NumericShape, Serpenoid,
-                               TwistedWindows, WindowedSerpenoid, in_plane, sigmoid_leg_basis)
+                               SidewindingWindows, TwistedWindows, WindowedSerpenoid, in_plane,
+                               sigmoid_leg_basis)
 
 finite = dict(allow_nan=False, allow_infinity=False)
 times = st.floats(-50, 50, **finite)
@@ -106,6 +107,7 @@ def wrap_times(shape, n_wraps, first=1):
     lambda: WindowedSerpenoid(9, 1.5, -1.0, 3),  # tail to head
     lambda: WindowedSerpenoid(9, 2.5, 1.3, 5, psi=0.4),
     lambda: TwistedWindows(18, 1.5, 1.0, 3),
+    lambda: SidewindingWindows(18, 1.38, 1.85, 6),
 ])
 def test_theta_is_continuous_across_every_recirculation(make):
     shape = make()
@@ -162,6 +164,7 @@ SHAPES = {
     "w6": lambda: WindowedSerpenoid(9, 1.5, 1.0, 6, first_centre=0.0),
     "w9": lambda: WindowedSerpenoid(9, 1.5, 1.0, 9, first_centre=0.0),
     "twisted": lambda: TwistedWindows(18, 1.5, 1.0, 3),
+    "sidewinding": lambda: SidewindingWindows(18, 1.38, 1.85, 6),
     "hexapod": lambda: HexapodLegs(6, 0.5),
     "embedded": lambda: in_plane(WindowedSerpenoid(9, 1.5, 1.0, 3), 18),
 }
@@ -200,6 +203,22 @@ def test_twisted_windows_rotate_the_wave_between_the_planes():
     rotated = tw.theta(np.concatenate([a, np.full(3, math.pi / 2)]), 0.0)  # eq. (18) only
     np.testing.assert_allclose(rotated[odd], 0.0, atol=1e-14)
     np.testing.assert_allclose(rotated[even], flat_theta[even], atol=1e-14)
+
+
+def test_sidewinding_is_the_windowed_serpenoid_in_each_plane_a_quarter_period_apart():
+    """In-plane joints carry eq. (13) with the A_k; out-of-plane ones carry it with the B_k on
+    the same travelling windows, the wave delayed by delta: -pi/2 gives -B(s, t) cos(eta s -
+    omega t), a quarter period behind."""
+    side = SidewindingWindows(18, 1.38, 1.85, 6, first_centre=0.0, delta=-math.pi / 2)
+    flat = WindowedSerpenoid(18, 1.38, 1.85, 6, first_centre=0.0)  # the same s and windows
+    a, b = np.array([0.7, 1.0, 1.2, 0.9, 1.1, 0.8]), np.array([0.2, 0.5, 0.3, 0.4, 0.1, 0.6])
+    odd, even = slice(0, None, 2), slice(1, None, 2)
+    for t in (0.0, 0.4, 2.9):
+        theta = side.theta(np.concatenate([a, b]), t)
+        np.testing.assert_allclose(theta[odd], flat.theta(a, t)[odd], atol=1e-14)
+        lift = side.windows.values(np.concatenate([a, b]))[1] @ side.windows.envelopes(t)
+        np.testing.assert_allclose(theta[even], -lift[even] * np.cos(1.38 * side.s[even] - 1.85 * t),
+                                   atol=1e-12)
 
 
 def test_hexapod_shape_is_beta_one_minus_one_per_leg():

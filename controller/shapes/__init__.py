@@ -4,10 +4,11 @@ from .base import Embedded, ShapeFunction, arc_length, in_plane
 from .hexapod import HexapodLegs, HexapodStance, sigmoid_leg_basis
 from .numeric import NumericShape
 from .serpenoid import LinearSerpenoid, Serpenoid
+from .sidewinding import SidewindingWindows
 from .twisted import TwistedWindows
 from .windowed import WindowedSerpenoid
 from .windows import WindowTrain
 
 __all__ = ["Embedded", "HexapodLegs", "HexapodStance", "LinearSerpenoid", "NumericShape", "Serpenoid",
-           "ShapeFunction", "TwistedWindows", "WindowTrain", "WindowedSerpenoid", "arc_length",
+           "ShapeFunction", "SidewindingWindows", "TwistedWindows", "WindowTrain", "WindowedSerpenoid", "arc_length",
            "in_plane", "sigmoid_leg_basis"]

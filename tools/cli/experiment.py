@@ -56,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                          "fig7: instead of its three runs (torsional-windows, "
                                          "torsional-held, serpenoid, or any snake controller)")
     p.add_argument("--constants", metavar="FILE.toml",
-                   help="fig10, tune: constants per controller, a table each ([serpenoid] "
+                   help="fig10, fig7, tune: constants per controller, a table each ([serpenoid] "
                         "eta = 1.0), over the registry's defaults and the calibrated friction "
                         "offset (tune: under every set it draws)")
     p.add_argument("--floor-friction", type=float,
@@ -95,7 +95,7 @@ ONLY = {"trials": ("fig10", "fig7", "sweep", "goal", "adapt"),
         "seed": ("fig10", "fig7", "sweep", "goal", "adapt"),
         "time": ("fig10", "fig9", "fig6", "fig7", "sweep", "goal", "adapt"),
         "controllers": ("fig10", "sweep", "fig7"), "floor_friction": ("fig2", "fig5"),
-        "constants": ("fig10", "tune"),
+        "constants": ("fig10", "fig7", "tune"),
         "cycles": ("calibrate",), "write": ("calibrate",), "grid": ("sweep",),
         "axis": ("sweep",), "keep_logs": ("sweep", "tune"), "folder": ("report",),
         "budget": ("tune",), "train_seeds": ("tune",), "judge_seeds": ("tune",)}

@@ -77,7 +77,7 @@ def tune(args: argparse.Namespace) -> int:
     if budget < len(train):
         raise ValueError(f"--budget {budget} is less than one set of constants on the "
                          f"{len(train)} training boards")
-    from tools.experiments.fig10 import constants_of
+    from tools.experiments.constants import constants_of
     tuning.BASE = constants_of(args)  # --constants: each controller's sets start from it
     store = grid_module.results(out)
     plan = tuning.search_trials(controllers, train, budget, time, str(out))

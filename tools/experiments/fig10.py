@@ -40,6 +40,7 @@ from sim.planar.pegs import ENTRY_X
 
 from ..mcaplog import read_messages
 from .calibrate import load_offsets
+from .constants import constants_of
 from .runner import Trial
 from .session import daemon_run
 from .stats import mean_sd, median, paired_permutation
@@ -143,28 +144,6 @@ def torques(log: Path, after: float) -> tuple[float, float]:
             at += bool((tau >= limit).any())
             n += 1
     return peak, (at / n if n else 0.0)
-
-
-def constants_of(opts) -> dict[str, dict]:
-    """--constants FILE.toml: a table of constants per controller name, over the registry's
-    defaults and the calibrated friction offset, e.g. `[serpenoid]` / `eta = 1.0`."""
-    path = getattr(opts, "constants", None)
-    if not path:
-        return {}
-    from controller.registry import build, parse_toml
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ValueError(f"--constants {path}: cannot read it ({exc.strerror})") from None
-    tables = parse_toml(text, path)
-    for name, table in tables.items():
-        if not isinstance(table, dict):
-            raise ValueError(f"--constants {path}: {name} must be a table ([{name}])")
-        try:
-            build(name, table)  # an unknown controller, key or value: named now
-        except ValueError as exc:
-            raise ValueError(f"--constants {path}: [{name}]: {exc}") from None
-    return tables  # tables of controllers the run does not have are left unused
 
 
 def run(trial: Trial) -> dict:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .constants import constants_of
 from .runner import Trial
 from .stats import mean_sd, median, paired_permutation
 from .world3d import run_3d
@@ -26,6 +27,8 @@ CONTROLLERS = {"torsional-windows": ("torsional-windows", {}),
                "serpenoid": ("serpenoid", {})}
 SEED, TIME = 2000, 60.0
 OVER = "over the pile"  # the end of a trial whose front half passed the pile's far edge
+LEFT_BY_A_SIDE = "left the pile by a side"  # wholly past a side (or past the far edge beyond one)
+BACKED_OUT = "backed out of the pile"  # wholly back past the near edge
 
 
 def names(opts) -> list[str]:
@@ -40,25 +43,49 @@ def names(opts) -> list[str]:
     return chosen
 
 
-def far_edge(world: str) -> float:
-    """The largest x any rock of the pile reaches: its centre's x plus its half-diagonal."""
+def pile_box(world: str) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) that the pile's rocks reach: each rock's centre plus or
+    minus its half-diagonal. x_max is the far edge."""
     from sim.mujoco.worlds import parse_world_3d
     rocks = parse_world_3d(world).rocks
-    return max(r.centre[0] + float(np.hypot(r.half[0], r.half[1])) for r in rocks)
+    reach = [float(np.hypot(r.half[0], r.half[1])) for r in rocks]
+    xs = [r.centre[0] for r in rocks]
+    ys = [r.centre[1] for r in rocks]
+    return (min(x - d for x, d in zip(xs, reach)), max(x + d for x, d in zip(xs, reach)),
+            min(y - d for y, d in zip(ys, reach)), max(y + d for y, d in zip(ys, reach)))
 
 
-def over_the_pile(edge: float):
-    """The end condition: every module of the front half beyond the pile's far edge."""
+def far_edge(world: str) -> float:
+    """The largest x any rock of the pile reaches: its centre's x plus its half-diagonal."""
+    return pile_box(world)[1]
+
+
+def pile_exit(box: tuple[float, float, float, float]):
+    """The end condition: the front half (modules 1 to 9) has left the pile's box. Past the
+    far edge with every one of its modules within the box's sides is over the pile; wholly
+    past a side, or back past the near edge, is a way out that does not count (a snake that
+    leaves by a side and comes round outside the rocks has not crossed them)."""
+    x_min, x_max, y_min, y_max = box
+
     def ended(backend) -> str | None:
         front = backend.module_positions()[: backend.n // 2]
-        return OVER if front[:, 0].min() > edge else None
+        x, y = front[:, 0], front[:, 1]
+        if x.min() > x_max and y.min() >= y_min and y.max() <= y_max:
+            return OVER
+        if y.min() > y_max or y.max() < y_min or (x.min() > x_max):
+            return LEFT_BY_A_SIDE
+        if x.max() < x_min:
+            return BACKED_OUT
+        return None
     return ended
 
 
 def trials(opts) -> list[Trial]:
     seed = SEED if opts.seed is None else opts.seed
+    tables = constants_of(opts)
     return [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
-                                           "time": opts.time or TIME}, str(opts.out),
+                                           "time": opts.time or TIME,
+                                           "constants": tables.get(c, {})}, str(opts.out),
                   seconds=opts.time or TIME)
             for s in range(seed, seed + (opts.trials or 5)) for c in names(opts)]
 
@@ -66,19 +93,20 @@ def trials(opts) -> list[Trial]:
 def run(trial: Trial) -> dict:
     p = trial.params
     name, constants = CONTROLLERS.get(p["controller"], (p["controller"], {}))
+    constants = {**constants, **(p.get("constants") or {})}  # --constants over fig7's own
     log = Path(trial.out) / "logs" / f"{p['controller']}-seed{p['seed']}.mcap"
     first = p["seed"] == SEED and p["controller"] == "torsional-windows"
     world = f"rocks:{p['seed']}"
     summary, _, how = run_3d(name, constants, world, p["time"] - 1.0, log,
                              picture_at=p["time"] - 0.2 if first else None,
-                             until=over_the_pile(far_edge(world)))
+                             until=pile_exit(pile_box(world)))
     return {"controller": p["controller"], "seed": p["seed"],
-            "over": summary["reason"] == OVER,
+            "over": summary["reason"] == OVER, "end": summary["reason"],
             "progress_m": summary["progress_m"], "stuck": summary["stalled"],
             "cycles": summary["cycles"], "cycles_per_m": summary["cycles_per_m"],
             "distance_m": summary["distance_m"], "path_length_m": summary["path_length_m"],
             "stalled_fraction": summary["stalled_fraction"],
-            "time_s": summary["control_time_s"], "log": str(log),
+            "time_s": summary["control_time_s"], "log": str(log), "constants": constants,
             "picture": str(log.with_suffix(".png")) if how else None, "picture_made_by": how}
 
 
