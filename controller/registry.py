@@ -15,84 +15,31 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .compliance import ShapeAdmittance, ShapeDMP, ShapeForce
+from .compliance import ShapeAdmittance, ShapeForce
 from .cpg import CPGController, LampreyCPG, fit_serpenoid
 from .interface import Controller
+from .registry_parts import (DMP, FRICTION, SPECS, WAVE, WINDOWS, Key, dmp_of,
+                             in_plane_joints, mask, register)
 from .shape_controller import ShapeController
-from .shapes import (HexapodLegs, HexapodStance, LinearSerpenoid, Serpenoid, ShapeFunction,
-                     TwistedWindows, WindowedSerpenoid, in_plane)
-
-
-@dataclass(frozen=True)
-class Key:
-    default: Any
-    kind: str  # "number", "numbers" (one or a list), "count", "bool", "names"
-    doc: str
-
-
-WAVE = {
-    "eta": Key(1.5, "number", "spatial frequency: waves along the body (eq. 11)"),
-    "amplitude": Key(1.0, "number", "nominal amplitude A0, rad (eq. 11)"),
-    "omega": Key(1.0, "number", "temporal frequency, rad/s (eq. 11)"),
-    "modules": Key(18, "count", "modules on the bus; the planar shape uses every other one"),
-}
-DMP = {
-    "mass": Key(0.05, "numbers", "M of eq. (10), per parameter"),
-    "stiffness": Key(5.0, "numbers", "K of eq. (10), per parameter"),
-    "damping": Key(None, "numbers", "B of eq. (10); default from damping_ratio"),
-    "damping_ratio": Key(1.0, "numbers", "B = 2 zeta sqrt(K M) when damping is not given"),
-    "lower": Key(-math.inf, "numbers", "lower limit on sigma_d"),
-    "upper": Key(math.inf, "numbers", "upper limit on sigma_d"),
-    "compliant": Key(None, "names", "the compliant parameters (default: the controller's)"),
-}
-FRICTION = {"friction_offset": Key(0.0, "numbers",
-                                   "F_offset of section VI: F_sigma = J^T tau_ext - F_offset")}
-WINDOWS = {
-    "psi": Key(math.pi / 6, "number", "window width psi (eq. 14)"),
-    "first_centre": Key(None, "number", "mu_1 at t = 0 (default: the paper's placement)"),
-    "normalise": Key(True, "bool", "scale eq. (14) so equal A_j = A0 give an envelope of A0"),
-}
-
-
-@dataclass(frozen=True)
-class Spec:
-    name: str
-    robot: str
-    summary: str
-    keys: Mapping[str, Key]
-    make: Callable[[dict[str, Any]], Controller]
-
-
-_SPECS: dict[str, Spec] = {}
-
-
-def _register(name: str, robot: str, summary: str, *groups: Mapping[str, Key]):
-    keys: dict[str, Key] = {}
-    for g in groups:
-        keys.update(g)
-
-    def wrap(fn):
-        _SPECS[name] = Spec(name, robot, summary, keys, fn)
-        return fn
-    return wrap
+from .shapes import (HexapodLegs, HexapodStance, LinearSerpenoid, Serpenoid, TwistedWindows,
+                     WindowedSerpenoid, in_plane)
 
 
 def available() -> list[str]:
-    return list(_SPECS)
+    return list(SPECS)
 
 
 def describe(name: str) -> Spec:
     try:
-        return _SPECS[name]
+        return SPECS[name]
     except KeyError:
-        raise ValueError(f"unknown controller {name!r}; valid: {', '.join(_SPECS)}") from None
+        raise ValueError(f"unknown controller {name!r}; valid: {', '.join(SPECS)}") from None
 
 
 def build(name: str, constants: Mapping[str, Any] | None = None) -> Controller:
@@ -137,7 +84,7 @@ def from_table(table: Mapping[str, Any], origin: str = "TOML") -> Controller:
     """Build from a parsed table with `controller = "NAME"` and constants."""
     table = dict(table)
     if "controller" not in table:
-        raise ValueError(f"{origin}: no `controller = \"NAME\"` (valid: {', '.join(_SPECS)})")
+        raise ValueError(f"{origin}: no `controller = \"NAME\"` (valid: {', '.join(SPECS)})")
     name = table.pop("controller")
     if not isinstance(name, str):
         raise ValueError(f"{origin}: controller must be a name in quotes, got {name!r}")
@@ -172,49 +119,22 @@ def _check(name: str, key: str, kind: str, value: Any) -> Any:
     raise AssertionError(kind)
 
 
-def _mask(v: dict, shape: ShapeFunction, default: list[str]) -> np.ndarray:
-    names = default if v["compliant"] is None else v["compliant"]
-    unknown = [n for n in names if n not in shape.names]
-    if unknown:
-        raise ValueError(f"compliant: no parameter {', '.join(unknown)}; this shape has "
-                         f"{', '.join(shape.names)}")
-    return np.isin(np.array(shape.names), names)
-
-
-def _dmp(v: dict, shape: ShapeFunction, compliant: list[str], **extra) -> ShapeDMP:
-    n = shape.n_params
-    try:
-        return ShapeDMP(n, mass=v["mass"], stiffness=v["stiffness"], damping=v["damping"],
-                        damping_ratio=None if v["damping"] is not None else v["damping_ratio"],
-                        compliant=_mask(v, shape, compliant), lower=v["lower"], upper=v["upper"],
-                        **extra)
-    except ValueError as exc:
-        raise ValueError(f"{exc} (this controller has {n} parameters: "
-                         f"{', '.join(shape.names)})") from None
-
-
-def _in_plane_joints(v: dict) -> int:
-    if v["modules"] % 2:
-        raise ValueError(f"modules: an alternating snake has an even number, not {v['modules']}")
-    return v["modules"] // 2
-
-
 def _windowed(v: dict, n_windows: int, first_centre: float | None) -> ShapeController:
     first = v["first_centre"] if v["first_centre"] is not None else first_centre
-    shape = WindowedSerpenoid(_in_plane_joints(v), v["eta"], v["omega"], n_windows, v["psi"],
+    shape = WindowedSerpenoid(in_plane_joints(v), v["eta"], v["omega"], n_windows, v["psi"],
                               amplitude=v["amplitude"], first_centre=first,
                               normalise=v["normalise"])
-    dmp = _dmp(v, shape, list(shape.names), friction_offset=v["friction_offset"])
+    dmp = dmp_of(v, shape, list(shape.names), friction_offset=v["friction_offset"])
     return ShapeController(in_plane(shape, v["modules"]), dmp)
 
 
-@_register("serpenoid", "snake18", "open-loop serpenoid, eq. (11)", WAVE)
+@register("serpenoid", "snake18", "open-loop serpenoid, eq. (11)", WAVE)
 def _serpenoid(v):
-    shape = Serpenoid(_in_plane_joints(v), v["eta"], v["omega"], v["amplitude"])
+    shape = Serpenoid(in_plane_joints(v), v["eta"], v["omega"], v["amplitude"])
     return ShapeController(in_plane(shape, v["modules"]))
 
 
-@_register("whole-body-admittance", "snake18",
+@register("whole-body-admittance", "snake18",
            "amplitude compliance of eq. (12) through shape-space admittance, eq. (9) (Fig. 2)",
            WAVE, {
                "joint_mass": Key(0.01, "numbers", "M_d of eq. (2), one value or one per module"),
@@ -225,45 +145,45 @@ def _serpenoid(v):
                "compliant": Key(None, "names", "compliant parameters (default A1, A2)"),
            })
 def _whole_body(v):
-    n = _in_plane_joints(v)
+    n = in_plane_joints(v)
     shape = LinearSerpenoid(n, v["eta"], v["omega"], v["amplitude"])
     adm = ShapeAdmittance(shape.n_params, v["modules"], joint_mass=v["joint_mass"],
                           joint_stiffness=v["joint_stiffness"], joint_damping=v["joint_damping"],
                           joint_damping_ratio=None if v["joint_damping"] is not None
                           else v["joint_damping_ratio"],
-                          compliant=_mask(v, shape, ["A1", "A2"]),
+                          compliant=mask(v, shape, ["A1", "A2"]),
                           lower=v["lower"], upper=v["upper"])
     return ShapeController(in_plane(shape, v["modules"]), adm)
 
 
-@_register("single-amplitude", "snake18",
+@register("single-amplitude", "snake18",
            "whole-body amplitude A of eq. (11) compliant through the DMP, eq. (10)",
            WAVE, DMP, FRICTION)
 def _single(v):
-    shape = Serpenoid(_in_plane_joints(v), v["eta"], v["omega"], v["amplitude"])
-    dmp = _dmp(v, shape, ["A"], friction_offset=v["friction_offset"])
+    shape = Serpenoid(in_plane_joints(v), v["eta"], v["omega"], v["amplitude"])
+    dmp = dmp_of(v, shape, ["A"], friction_offset=v["friction_offset"])
     return ShapeController(in_plane(shape, v["modules"]), dmp)
 
 
-@_register("three-windows", "snake18",
+@register("three-windows", "snake18",
            "three travelling windows on the curvature peaks, eqs. (13)-(16), DMP (10)",
            WAVE, WINDOWS, DMP, FRICTION)
 def _three(v):
     return _windowed(v, 3, None)
 
 
-@_register("six-windows", "snake18",
+@register("six-windows", "snake18",
            "six travelling windows on the curvature peaks and zeros from the head",
            WAVE, WINDOWS, DMP, FRICTION)
 def _six(v):
     return _windowed(v, 6, 0.0)
 
 
-@_register("nine-windows", "snake18",
+@register("nine-windows", "snake18",
            "one travelling window per in-plane joint, starting on the head joint",
            WAVE, WINDOWS, DMP, FRICTION)
 def _nine(v):
-    return _windowed(v, _in_plane_joints(v), 0.0)
+    return _windowed(v, in_plane_joints(v), 0.0)
 
 
 CPG = {
@@ -274,7 +194,7 @@ CPG = {
 
 
 def _cpg(v: dict, force: bool) -> CPGController:
-    n = _in_plane_joints(v)
+    n = in_plane_joints(v)
     nominal = Serpenoid(n, v["eta"], v["omega"], v["amplitude"])
     if v["omega"] == 0:
         raise ValueError("omega: a CPG oscillates; it needs omega != 0")
@@ -293,20 +213,20 @@ def _cpg(v: dict, force: bool) -> CPGController:
     return CPGController(cpg, v["modules"], np.arange(0, v["modules"], 2), law)
 
 
-@_register("cpg", "snake18", "lamprey-like CPG, one oscillator per in-plane joint (section VI)",
+@register("cpg", "snake18", "lamprey-like CPG, one oscillator per in-plane joint (section VI)",
            WAVE, CPG)
 def _cpg_plain(v):
     return _cpg(v, force=False)
 
 
-@_register("cpg-force", "snake18",
+@register("cpg-force", "snake18",
            "the CPG with the nine-window controller's amplitude force (section VI)",
            WAVE, CPG, FRICTION)
 def _cpg_force(v):
     return _cpg(v, force=True)
 
 
-@_register("torsional-windows", "snake18",
+@register("torsional-windows", "snake18",
            "three twisting windows, eqs. (17)-(18), phi_k compliant through the DMP (Figs. 6, 7)",
            WAVE, WINDOWS, DMP, {"n_windows": Key(3, "count", "number of windows W")})
 def _torsional(v):
@@ -314,10 +234,10 @@ def _torsional(v):
                            amplitude=v["amplitude"], first_centre=v["first_centre"],
                            normalise=v["normalise"])
     phis = [n for n in shape.names if n.startswith("phi")]
-    return ShapeController(shape, _dmp(v, shape, phis))
+    return ShapeController(shape, dmp_of(v, shape, phis))
 
 
-@_register("hexapod-anti-compliant", "hexapod12",
+@register("hexapod-anti-compliant", "hexapod12",
            "leg amplitudes of section V, anti-compliant with gravity feed-forward (Fig. 9)",
            {"amplitude": Key(0.5, "numbers", "nominal leg amplitude A_i, rad, per leg"),
             "beta": Key([1.0, -1.0], "numbers", "leg basis (proximal, distal)"),
@@ -326,11 +246,11 @@ def _torsional(v):
            DMP)
 def _hexapod(v):
     shape = HexapodLegs(6, v["amplitude"], v["beta"])
-    dmp = _dmp(v, shape, list(shape.names), gravity=v["gravity"], anti=v["anti"])
+    dmp = dmp_of(v, shape, list(shape.names), gravity=v["gravity"], anti=v["anti"])
     return ShapeController(shape, dmp)
 
 
-@_register("hexapod-level", "hexapod12",
+@register("hexapod-level", "hexapod12",
            "eq. (19)'s legs by body height H and roll R (left legs H - R, right H + R), R "
            "anti-compliant with gravity feed-forward: Fig. 9's leveling",
            {"height": Key(0.5, "number", "nominal leg amplitude H, rad"),
@@ -341,7 +261,7 @@ def _hexapod(v):
             "compliant": Key(None, "names", "the compliant parameters (default R)")})
 def _hexapod_level(v):
     shape = HexapodStance(height=v["height"], beta=v["beta"])
-    dmp = _dmp(v, shape, ["R"], gravity=v["gravity"], anti=v["anti"])
+    dmp = dmp_of(v, shape, ["R"], gravity=v["gravity"], anti=v["anti"])
     return ShapeController(shape, dmp)
 
 

@@ -1,12 +1,12 @@
 """The registry's traversal gaits (issue 30): `obstacle-aided` for the peg boards and
-`sidewinding` for the 3-D snake's floor and rock piles (docs/controller.md). Registered into
-controller.registry when it is imported, after the paper's controllers."""
+`sidewinding` for the 3-D snake's floor and rock piles (docs/controller.md). controller.registry
+imports this module after its own entries, so these are listed after the paper's."""
 
 from __future__ import annotations
 
 import math
 
-from .registry import DMP, FRICTION, WAVE, WINDOWS, Key, _dmp, _in_plane_joints, _register
+from .registry_parts import DMP, FRICTION, WAVE, WINDOWS, Key, dmp_of, in_plane_joints, register
 from .shape_controller import ShapeController
 from .shapes import SidewindingWindows, WindowedSerpenoid, in_plane
 
@@ -26,7 +26,7 @@ OBSTACLE = {
 }
 
 
-@_register("obstacle-aided", "snake18",
+@register("obstacle-aided", "snake18",
            "travelling windows with directional compliance and a proprioceptive unjamming "
            "turn (controller.obstacle; docs/controller.md)",
            {**WAVE, "eta": Key(1.0, "number", "spatial frequency: waves along the body "
@@ -39,11 +39,11 @@ def _obstacle(v):
     if v["omega"] == 0:
         raise ValueError("omega: the stall detector compares one wave period with the next; "
                          "it needs omega != 0")
-    n = _in_plane_joints(v)
+    n = in_plane_joints(v)
     shape = WindowedSerpenoid(n, v["eta"], v["omega"], v["n_windows"], v["psi"],
                               amplitude=v["amplitude"], first_centre=v["first_centre"],
                               normalise=v["normalise"])
-    dmp = _dmp(v, shape, list(shape.names), friction_offset=v["friction_offset"])
+    dmp = dmp_of(v, shape, list(shape.names), friction_offset=v["friction_offset"])
     try:
         dmp.force_law = DirectionalForce(shape.n_params, shape.sigma0, ahead=v["ahead"],
                                          behind=v["behind"], outward=v["outward"],
@@ -66,7 +66,7 @@ SIDEWINDING = {
 }
 
 
-@_register("sidewinding", "snake18",
+@register("sidewinding", "snake18",
            "travelling windows in both planes, the vertical wave a quarter period behind "
            "(controller.shapes.sidewinding); held by default, the A_k may be made compliant "
            "(eq. 10)",
@@ -79,4 +79,4 @@ def _sidewinding(v):
     shape = SidewindingWindows(v["modules"], v["eta"], v["omega"], v["n_windows"], v["psi"],
                                amplitude=v["amplitude"], lift=v["lift"], delta=v["delta"],
                                first_centre=v["first_centre"], normalise=v["normalise"])
-    return ShapeController(shape, _dmp(v, shape, [], friction_offset=v["friction_offset"]))
+    return ShapeController(shape, dmp_of(v, shape, [], friction_offset=v["friction_offset"]))
