@@ -8,6 +8,7 @@ file). MuJoCo takes the larger of two geoms' coefficients for their contact.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -28,6 +29,12 @@ class Rock:
     centre: tuple[float, float, float]
     half: tuple[float, float, float]
     yaw: float = 0.0
+
+    @property
+    def reach(self) -> float:
+        """How far the box's furthest corner lies from its centre in the floor's plane: its
+        half-diagonal, whatever its yaw."""
+        return math.hypot(self.half[0], self.half[1])
 
 
 @dataclass(frozen=True)

@@ -37,10 +37,11 @@ def rock_pile(seed: int, count: int = 80, spec: RobotSpec = SNAKE18) -> World3D:
         half = (rng.uniform(0.02, 0.075), rng.uniform(0.02, 0.075), rng.uniform(0.01, 0.04))
         yaw = float(rng.uniform(0, np.pi))
         centre = (rng.uniform(-1.5 * length, 1.5), rng.uniform(-0.6, 0.6), half[2])
-        reach = float(np.hypot(half[0], half[1]))  # the box's furthest corner from its centre
+        rock = Rock(centre, half, yaw)
+        reach = rock.reach
         if centre[0] - reach < 0.0 and centre[0] + reach > -length and abs(centre[1]) < reach + lane:
             continue  # would cut into the snake where it lies
-        rocks.append(Rock(centre, half, yaw))
+        rocks.append(rock)
     return World3D(f"rocks-{seed}", tuple(rocks))
 
 

@@ -15,8 +15,6 @@ import csv
 import json
 from pathlib import Path
 
-import numpy as np
-
 from .constants import constants_of
 from .runner import Trial
 from .stats import mean_sd, median, paired_permutation
@@ -45,14 +43,11 @@ def names(opts) -> list[str]:
 
 def pile_box(world: str) -> tuple[float, float, float, float]:
     """(x_min, x_max, y_min, y_max) that the pile's rocks reach: each rock's centre plus or
-    minus its half-diagonal. x_max is the far edge."""
+    minus its half-diagonal (`Rock.reach`). x_max is the far edge."""
     from sim.mujoco.worlds import parse_world_3d
     rocks = parse_world_3d(world).rocks
-    reach = [float(np.hypot(r.half[0], r.half[1])) for r in rocks]
-    xs = [r.centre[0] for r in rocks]
-    ys = [r.centre[1] for r in rocks]
-    return (min(x - d for x, d in zip(xs, reach)), max(x + d for x, d in zip(xs, reach)),
-            min(y - d for y, d in zip(ys, reach)), max(y + d for y, d in zip(ys, reach)))
+    return (min(r.centre[0] - r.reach for r in rocks), max(r.centre[0] + r.reach for r in rocks),
+            min(r.centre[1] - r.reach for r in rocks), max(r.centre[1] + r.reach for r in rocks))
 
 
 def far_edge(world: str) -> float:
