@@ -1,9 +1,27 @@
-"""--constants FILE.toml for the experiments (fig10, fig7, tune): a table of constants per
-controller name, over the registry's defaults, checked by building each before any run."""
+"""What an experiment's command line chooses to run: --controllers (fig10, fig7), names
+checked against the registry before any run, and --constants FILE.toml (fig10, fig7, tune), a
+table of constants per controller name over the registry's defaults, checked by building
+each."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+
+def controllers_of(opts, default: tuple[str, ...], own: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """`default`, or --controllers: comma-separated snake18 registry names, or names of the
+    experiment's `own` runs; a hexapod controller, an unknown name or one named twice is a
+    ValueError."""
+    if not getattr(opts, "controllers", None):
+        return tuple(default)
+    from controller.registry import describe
+    names = tuple(n.strip() for n in opts.controllers.split(",") if n.strip())
+    for n in names:
+        if n not in own and describe(n).robot != "snake18":
+            raise ValueError(f"--controllers: {n} is a {describe(n).robot} controller")
+    if len(set(names)) != len(names):
+        raise ValueError(f"--controllers: {opts.controllers!r} names one twice")
+    return names
 
 
 def constants_of(opts) -> dict[str, dict]:

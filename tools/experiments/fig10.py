@@ -34,13 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from controller.registry import describe
 from sea_modules.protocol.registers import register
 from sim.planar.pegs import ENTRY_X
 
 from ..mcaplog import read_messages
 from .calibrate import load_offsets
-from .constants import constants_of
+from .constants import constants_of, controllers_of
 from .runner import Trial
 from .session import daemon_run
 from .stats import mean_sd, median, paired_permutation
@@ -72,15 +71,7 @@ CLAIMS = {
 def controllers(opts) -> tuple[str, ...]:
     """The reference and the paper's six, or --controllers (any snake18 controller of the
     registry)."""
-    if not getattr(opts, "controllers", None):
-        return CONTROLLERS
-    names = tuple(n.strip() for n in opts.controllers.split(",") if n.strip())
-    for n in names:
-        if describe(n).robot != "snake18":
-            raise ValueError(f"--controllers: {n} is a {describe(n).robot} controller")
-    if len(set(names)) != len(names):
-        raise ValueError(f"--controllers: {opts.controllers!r} names one twice")
-    return names
+    return controllers_of(opts, CONTROLLERS)
 
 
 def trials(opts) -> list[Trial]:

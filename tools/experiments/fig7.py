@@ -15,7 +15,7 @@ import csv
 import json
 from pathlib import Path
 
-from .constants import constants_of
+from .constants import constants_of, controllers_of
 from .runner import Trial
 from .stats import mean_sd, median, paired_permutation
 from .world3d import run_3d
@@ -31,14 +31,7 @@ BACKED_OUT = "backed out of the pile"  # wholly back past the near edge
 
 def names(opts) -> list[str]:
     """fig7's three runs, or --controllers: any of them or any snake18 registry name."""
-    if not getattr(opts, "controllers", None):
-        return list(CONTROLLERS)
-    from controller.registry import describe
-    chosen = [n.strip() for n in opts.controllers.split(",") if n.strip()]
-    for n in chosen:
-        if n not in CONTROLLERS and describe(n).robot != "snake18":
-            raise ValueError(f"--controllers: {n} is a {describe(n).robot} controller")
-    return chosen
+    return list(controllers_of(opts, tuple(CONTROLLERS), own=tuple(CONTROLLERS)))
 
 
 def pile_box(world: str) -> tuple[float, float, float, float]:
