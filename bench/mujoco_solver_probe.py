@@ -27,7 +27,10 @@ from sim.signals import POSITION
 
 N, DT = 18, 0.01
 SETTINGS = {"tolerance 1e-6": {"tolerance": 1e-6}, "tolerance 1e-5": {"tolerance": 1e-5},
-            "iterations 20": {"iterations": 20}, "ls_iterations 10": {"ls_iterations": 10}}
+            "iterations 20": {"iterations": 20}, "ls_iterations 10": {"ls_iterations": 10},
+            # the cone the 3-D worlds had until 2026-12-20: faster per contact, but anisotropic
+            # in the world's frame (docs/simulator.md, "The 3-D floor's friction cone")
+            "pyramidal cones": {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}}
 
 
 def run(settings: dict, seconds: float, world: str) -> tuple[np.ndarray, np.ndarray, float]:

@@ -1,5 +1,5 @@
-"""The registry's traversal gaits (issue 30): `obstacle-aided` for the peg boards and
-`sidewinding` for the 3-D snake's floor and rock piles (docs/controller.md). controller.registry
+"""The registry's traversal gaits (issue 30): `obstacle-aided` for the peg boards, and
+`caterpillar` and `sidewinding` for the 3-D snake's floor and rock piles (docs/controller.md). controller.registry
 imports this module after its own entries, so these are listed after the paper's."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 
 from .registry_parts import DMP, FRICTION, WAVE, WINDOWS, Key, dmp_of, in_plane_joints, register
 from .shape_controller import ShapeController
-from .shapes import SidewindingWindows, WindowedSerpenoid, in_plane
+from .shapes import CaterpillarWave, SidewindingWindows, WindowedSerpenoid, in_plane
 
 
 OBSTACLE = {
@@ -80,3 +80,25 @@ def _sidewinding(v):
                                amplitude=v["amplitude"], lift=v["lift"], delta=v["delta"],
                                first_centre=v["first_centre"], normalise=v["normalise"])
     return ShapeController(shape, dmp_of(v, shape, [], friction_offset=v["friction_offset"]))
+
+
+CATERPILLAR = {
+    "eta": Key(2.4, "number", "the vertical wave's spatial frequency: waves along the body"),
+    "omega": Key(-4.8, "number", "its temporal frequency, rad/s; negative runs it tail to head, "
+                                 "which moves the body head first"),
+    "amplitude": Key(0.74, "number", "A0, rad: the vertical wave's nominal amplitude"),
+    "sway": Key(0.39, "number", "S0, rad: the lateral sway's, at half the wave's frequency"),
+    "phase": Key(5.63, "number", "the sway's phase against the wave, rad"),
+    "modules": WAVE["modules"],
+}
+
+
+@register("caterpillar", "snake18",
+           "a vertical wave run tail to head over a lateral sway at half its frequency "
+           "(controller.shapes.caterpillar); held by default, A or S may be made compliant "
+           "(eq. 10)",
+           CATERPILLAR, DMP)
+def _caterpillar(v):
+    shape = CaterpillarWave(v["modules"], v["eta"], v["omega"], amplitude=v["amplitude"],
+                            sway=v["sway"], phase=v["phase"])
+    return ShapeController(shape, dmp_of(v, shape, []))

@@ -45,6 +45,39 @@ def test_the_snake_model_follows_the_spec():
     assert np.array_equal(axes(4), [[0, 0, 1], [0, 1, 0], [0, 0, 1], [0, 1, 0]])
 
 
+def _slide_distance(heading_deg: float) -> float:
+    """How far a module-sized box, set sliding at 1 m/s on the 3-D worlds' floor (the real
+    scene spec, its options and friction), goes before it stops."""
+    from sim.mujoco.scene import GROUND_FRICTION, friction, scene
+    spec = scene(parse_world_3d("flat"))
+    box = spec.worldbody.add_body(name="box", pos=[0, 0, 0.0255])
+    box.add_freejoint()
+    box.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.032, 0.025, 0.025], mass=0.205,
+                 friction=friction(GROUND_FRICTION))
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    for _ in range(200):  # settle onto the floor
+        mujoco.mj_step(model, data)
+    a = math.radians(heading_deg)
+    data.qvel[:2] = [math.cos(a), math.sin(a)]
+    start = data.qpos[:2].copy()
+    for _ in range(2000):
+        mujoco.mj_step(model, data)
+        if np.hypot(*data.qvel[:2]) < 1e-4:
+            break
+    return float(np.hypot(*(data.qpos[:2] - start)))
+
+
+def test_the_3d_floor_resists_sliding_alike_in_every_direction():
+    """Isotropic Coulomb friction: a sliding box stops in v^2 / (2 mu g) whatever its heading.
+    MuJoCo's pyramidal cone failed this (mu / sqrt(2) at 45 degrees to the world's axes: 0.288
+    m against 0.204 m); the elliptic cone passes (docs/simulator.md)."""
+    from sim.mujoco.scene import GROUND_FRICTION
+    expected = 1.0 / (2 * GROUND_FRICTION * 9.81)
+    for heading in (0.0, 22.5, 45.0, 135.0):
+        assert _slide_distance(heading) == pytest.approx(expected, rel=0.01), heading
+
+
 def test_the_robot_is_a_model_apart_from_its_scene():
     """Each robot compiles alone, with no floor; on a world it keeps its parts under its
     prefix, beside the world's floor and rocks, placed at the world's start; and the MJCF the

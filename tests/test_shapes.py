@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from controller.shapes import (Embedded, HexapodLegs, LinearSerpenoid, NumericShape, Serpenoid,
                                SidewindingWindows, TwistedWindows, WindowedSerpenoid, in_plane,
+                               CaterpillarWave,
                                sigmoid_leg_basis)
 
 finite = dict(allow_nan=False, allow_infinity=False)
@@ -165,6 +166,7 @@ SHAPES = {
     "w9": lambda: WindowedSerpenoid(9, 1.5, 1.0, 9, first_centre=0.0),
     "twisted": lambda: TwistedWindows(18, 1.5, 1.0, 3),
     "sidewinding": lambda: SidewindingWindows(18, 1.38, 1.85, 6),
+    "caterpillar": lambda: CaterpillarWave(18, 2.4, -4.8, phase=1.2),
     "hexapod": lambda: HexapodLegs(6, 0.5),
     "embedded": lambda: in_plane(WindowedSerpenoid(9, 1.5, 1.0, 3), 18),
 }
@@ -276,3 +278,34 @@ def test_hexapod_stance_is_the_legs_by_height_and_roll():
         assert np.allclose(jac[:, k], numeric)
     with pytest.raises(ValueError):
         HexapodStance(left=(7,))
+
+
+@given(t=st.floats(0, 20, **finite))
+def test_the_caterpillars_jacobian_rate_is_the_time_derivative(t):
+    shape = CaterpillarWave(18, 2.4, -4.8, phase=0.7)
+    h = 1e-6
+    numeric = (shape.jacobian(shape.sigma0, t + h) - shape.jacobian(shape.sigma0, t - h)) / (2 * h)
+    np.testing.assert_allclose(shape.jacobian_rate(shape.sigma0, np.zeros(2), t), numeric,
+                               atol=1e-6)
+
+
+def test_the_caterpillars_wave_and_sway_travel_together_head_ward():
+    """The vertical wave on the out-of-plane joints only, the sway on the in-plane ones, both
+    moving the same arc length per second towards the head when omega < 0; the sway's
+    spatial period is twice the wave's, so troughs a wave apart sit on opposite sides."""
+    shape = CaterpillarWave(18, 2.0, -4.0, amplitude=0.8, sway=0.3, phase=0.0)
+    theta = shape.theta(shape.sigma0, 0.3)
+    out_of_plane, in_plane = theta[1::2], theta[0::2]
+    assert np.abs(out_of_plane).max() == pytest.approx(0.8, abs=0.05)
+    assert np.abs(in_plane).max() <= 0.3 + 1e-12
+    # a pattern moving at ds/dt = omega / eta: the same angles one step of arc length later
+    ds = shape.s[2] - shape.s[0]  # two joints on, the same plane
+    dt = ds * shape.eta / abs(shape.omega)
+    now, later = shape.theta(shape.sigma0, 1.0), shape.theta(shape.sigma0, 1.0 + dt)
+    np.testing.assert_allclose(later[:-2], now[2:], atol=1e-12)  # moved towards the head
+    # half the frequency: one vertical wavelength along the body (12 joints at eta 1.5) the
+    # wave repeats and the sway has changed sign
+    shape = CaterpillarWave(18, 1.5, -4.0, amplitude=0.8, sway=0.3, phase=0.4)
+    theta = shape.theta(shape.sigma0, 0.9)
+    np.testing.assert_allclose(theta[13:18:2], theta[1:6:2], atol=1e-12)
+    np.testing.assert_allclose(theta[12:18:2], -theta[0:6:2], atol=1e-12)

@@ -17,6 +17,12 @@ import numpy as np
 GROUND_FRICTION = 0.25  # the planar world's floor (docs/simulator.md)
 ROLLING = (0.005, 0.0001)  # torsional and rolling friction: MuJoCo's defaults
 TIMESTEP = 0.001  # s: 1 kHz physics
+# Friction cones are elliptic: the circular Coulomb cone, the same resistance to sliding in
+# every direction, as the sleeve's is (docs/simulator.md, "The 3-D floor's friction cone").
+# MuJoCo's pyramidal cone bounds the tangential force by a square in the contact frame, whose
+# axes on a horizontal floor are the world's x and y: a module sliding at 45 degrees to them
+# met mu / sqrt(2) (a box's stopping distance, tests/test_mujoco.py), so the floor was
+# anisotropic in the world's frame and a snake's drift depended on its heading.
 SLAB_HALF = (0.3, 0.12, 0.05)  # m: the platform's half-sizes
 SLAB_Z0 = -SLAB_HALF[2]  # the platform's centre while its top is flush with the floor
 FLOOR_SIZE = (20.0, 20.0, 0.1)  # m: half-extents of the plane, as drawn
@@ -73,7 +79,7 @@ def scene(world: World3D, platform_y: float = 0.0) -> mujoco.MjSpec:
     spec.compiler.degree = False
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_PYRAMIDAL
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # isotropic Coulomb (CONE below)
     top = spec.worldbody
     top.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     top.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=list(FLOOR_SIZE),
