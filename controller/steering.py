@@ -4,8 +4,9 @@ changed by a planner while the compliant controller runs.
 `SteeredShape` wraps a shape function; the compliant dynamics around it (eqs. 9 and 10) are
 untouched, so sigma_d and its rate carry over every change. What can change:
 
-- `kappa` (rad): a constant curvature added to every joint the shape drives (the offset of
-  eq. 11), which turns the snake's heading;
+- `kappa` (rad): a constant curvature added to every joint the shape drives in the floor's
+  plane (the offset of eq. 11; on a 3-D shape its in-plane joints only), which turns the
+  snake's heading;
 - `omega` (rad/s): the wave's speed. The shape is evaluated on a gait clock tau with
   d tau / dt = omega / omega_0, so the wave and its travelling windows (eqs. 15, 16) speed up,
   slow down or, with omega < 0, run tail to head;
@@ -16,8 +17,9 @@ untouched, so sigma_d and its rate carry over every change. What can change:
 - `height`, `roll`: the hexapod's H and R set-points (eq. 19's stance).
 
 Each parameter moves towards its target at most `rate` per second, within [low, high]
-(`Limit`, from the controller's TOML `[steering]` table), so the joint set-points stay
-continuous. A command is checked whole against the limits before any of it is taken (`check`):
+(`Limit`, from the controller's TOML `[steering]` table; where it says nothing,
+`DEFAULT_LIMITS`, with omega's range widened to the gait's own omega if that lies outside), so
+the joint set-points stay continuous. A command is checked whole against the limits before any of it is taken (`check`):
 a value out of range or a parameter this gait does not have refuses all of it, with the reason.
 """
 
@@ -68,7 +70,10 @@ class SteeredShape(ShapeFunction):
         self.n_joints = inner.n_joints
         self.names = inner.names
         core = _core(inner)
+        # kappa turns the heading: the joints that bend in the floor's plane (a 3-D shape's
+        # in-plane mask; a planar shape embedded on the snake, its own joints)
         self._driven = (inner.indices if isinstance(inner, Embedded)
+                        else np.flatnonzero(core.in_plane) if hasattr(core, "in_plane")
                         else np.arange(inner.n_joints))
         sigma0 = np.asarray(inner.nominal(0.0)[0], dtype=float)
         self._amp_mask = np.array([n.startswith("A") for n in self.names])
@@ -86,7 +91,11 @@ class SteeredShape(ShapeFunction):
             self.values["kappa"] = 0.0
         if hasattr(core, "eta") and not hasattr(core, "windows"):
             self.values["eta"] = float(core.eta)
-        self.limits = {k: (limits or {}).get(k, DEFAULT_LIMITS[k]) for k in self.values}
+        defaults = dict(DEFAULT_LIMITS)
+        if abs(self.omega0) > defaults["omega"].high:  # a gait faster than the default range
+            w = defaults["omega"]
+            defaults["omega"] = Limit(-abs(self.omega0), abs(self.omega0), w.rate)
+        self.limits = {k: (limits or {}).get(k, defaults[k]) for k in self.values}
         self.targets = dict(self.values)
         self._tau, self._t = 0.0, 0.0  # the gait clock, and the time it was read at
         win = getattr(core, "windows", None)

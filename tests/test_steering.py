@@ -55,6 +55,33 @@ def test_omega_runs_the_wave_on_a_gait_clock():
     assert np.all(theta[1::2] == 0)  # the out-of-plane joints stay straight
 
 
+@pytest.mark.parametrize("name", ["caterpillar", "sidewinding", "torsional-windows"])
+def test_kappa_on_a_3d_gait_bends_only_its_in_plane_joints(name):
+    """The heading turns in the floor's plane: on the gaits that drive all 18 joints, kappa
+    goes to the in-plane ones and the out-of-plane joints keep the gait's own angles."""
+    st, plain = SteeredController(build(name)), build(name)
+    st.steering.limits["kappa"] = type(st.steering.limits["kappa"])(-0.4, 0.4, 1e6)
+    st.reset()
+    plain.reset()
+    st.command({"kappa": 0.2})
+    zero = np.zeros(18)
+    for _ in range(3):  # the command lands on the next step
+        theta, reference = st.step(zero, 0.01), plain.step(zero, 0.01)
+    np.testing.assert_allclose(theta[0::2] - reference[0::2], 0.2, atol=1e-12)
+    np.testing.assert_allclose(theta[1::2], reference[1::2], atol=1e-12)
+
+
+def test_a_gait_faster_than_the_default_omega_range_can_still_be_slowed():
+    """The caterpillar runs at omega -4.8, outside the default steering range [-3, 3]: the
+    range widens to its own omega, so a planner can slow it without a TOML table."""
+    st = SteeredController(build("caterpillar"))
+    assert st.steering.limits["omega"].low == -4.8
+    assert st.command({"omega": -4.0}) == {"omega": -4.0}
+    with pytest.raises(ValueError):
+        st.command({"omega": -6.0})
+    assert SteeredController(build("serpenoid")).steering.limits["omega"].high == 3.0
+
+
 def test_a_command_is_taken_whole_or_refused_whole():
     st = SteeredController(build("three-windows"))
     before = dict(st.steering.targets)
