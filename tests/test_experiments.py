@@ -288,13 +288,13 @@ def test_a_pile_trial_ends_over_only_past_the_far_edge_between_its_sides():
     assert ended(at(-1.0, 0.9)) == fig7.LEFT_BY_A_SIDE
     assert ended(at(-3.0, 0.0)) == fig7.BACKED_OUT
     x_min, x_max, y_min, y_max = fig7.pile_box("rocks:2200")
-    assert x_max == fig7.far_edge("rocks:2200") and x_min < -1.5 and y_min < 0 < y_max
+    assert x_min < -1.5 and y_min < 0 < y_max
 
 
 def test_the_piles_far_edge_is_past_every_rocks_corner():
     from sim.mujoco.worlds import parse_world_3d
-    from tools.experiments.fig7 import far_edge
-    edge = far_edge("rocks:2200")
+    from tools.experiments.fig7 import pile_box
+    edge = pile_box("rocks:2200")[1]
     corners = []
     for r in parse_world_3d("rocks:2200").rocks:
         c, s = math.cos(r.yaw), math.sin(r.yaw)

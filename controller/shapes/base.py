@@ -24,6 +24,14 @@ def arc_length(n_joints: int) -> np.ndarray:
     return 2.0 * np.pi * np.arange(n_joints) / n_joints
 
 
+def alternating_in_plane(n_joints: int) -> np.ndarray:
+    """The in-plane mask of an alternating snake's joints (index 0, 2, ...: the paper's odd
+    modules), after checking that the count is even."""
+    if n_joints < 2 or n_joints % 2:
+        raise ValueError(f"an alternating snake has an even number of joints, not {n_joints}")
+    return np.arange(n_joints) % 2 == 0
+
+
 class ShapeFunction(ABC):
     """h : Sigma -> R^N, with its Jacobian and its nominal parameters sigma_0(t)."""
 

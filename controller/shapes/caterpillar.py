@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import ShapeFunction
+from .base import ShapeFunction, alternating_in_plane, arc_length
 
 
 class CaterpillarWave(ShapeFunction):
@@ -36,12 +36,10 @@ class CaterpillarWave(ShapeFunction):
 
     def __init__(self, n_joints: int = 18, eta: float = 2.4, omega: float = -4.8, *,
                  amplitude: float = 0.74, sway: float = 0.39, phase: float = 0.0):
-        if n_joints < 2 or n_joints % 2:
-            raise ValueError(f"an alternating snake has an even number of joints, not {n_joints}")
+        self.in_plane = alternating_in_plane(n_joints)
         self.n_joints = int(n_joints)
         self.eta, self.omega, self.phase = float(eta), float(omega), float(phase)
-        self.s = 2.0 * np.pi * np.arange(self.n_joints) / self.n_joints
-        self.in_plane = np.arange(self.n_joints) % 2 == 0
+        self.s = arc_length(self.n_joints)
         self.sigma0 = np.array([amplitude, sway], dtype=float)
 
     def carriers(self, t: float) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .base import alternating_in_plane
 from .windowed import TravellingWindowShape
 
 
@@ -30,12 +31,11 @@ class SidewindingWindows(TravellingWindowShape):
                  n_windows: int = 3, psi: float = np.pi / 6, *, amplitude: float = 1.0,
                  lift: float = 0.3, delta: float = -np.pi / 2, spacing: float | None = None,
                  first_centre: float | None = None, normalise: bool = True):
-        if n_joints < 2 or n_joints % 2:
-            raise ValueError(f"an alternating snake has an even number of joints, not {n_joints}")
+        in_plane = alternating_in_plane(n_joints)
         super().__init__(n_joints, eta, omega, n_windows, psi, (amplitude, lift), spacing,
                          first_centre, normalise)
         self.delta = float(delta)
-        self.in_plane = np.arange(self.n_joints) % 2 == 0
+        self.in_plane = in_plane
         w = n_windows
         self.names = tuple(f"A{k + 1}" for k in range(w)) + tuple(f"B{k + 1}" for k in range(w))
 

@@ -79,7 +79,7 @@ def scene(world: World3D, platform_y: float = 0.0) -> mujoco.MjSpec:
     spec.compiler.degree = False
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # isotropic Coulomb (CONE below)
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # isotropic Coulomb (the comment at the top)
     top = spec.worldbody
     top.add_light(pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     top.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=list(FLOOR_SIZE),

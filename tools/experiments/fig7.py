@@ -43,11 +43,6 @@ def pile_box(world: str) -> tuple[float, float, float, float]:
             min(r.centre[1] - r.reach for r in rocks), max(r.centre[1] + r.reach for r in rocks))
 
 
-def far_edge(world: str) -> float:
-    """The largest x any rock of the pile reaches: its centre's x plus its half-diagonal."""
-    return pile_box(world)[1]
-
-
 def pile_exit(box: tuple[float, float, float, float]):
     """The end condition: the front half (modules 1 to 9) has left the pile's box. Past the
     far edge with every one of its modules within the box's sides is over the pile; wholly
