@@ -222,6 +222,11 @@ def test_fig6_and_fig7_short_variants_run_on_the_3d_snake(tmp_path, capsys):
     assert list(fig7["table"]) == ["torsional-windows", "torsional-held", "serpenoid"]
     rows = (tmp_path / "fig7" / "fig7.csv").read_text().splitlines()
     assert len(rows) == 4 and all(",2000," in r for r in rows[1:])
+    assert rows[0].endswith("heading_change_deg,lateral_turned_m,lateral_slipped_m")
+    # 3 s of control is less than one heading window (two periods of 6.3 s): no walk to pool
+    walk = fig7["table"]["serpenoid"]["heading"]
+    assert walk["diffusion_deg2_per_m"] is None and walk["chance_within"] is None
+    assert 0 < walk["diffusion_for_4_of_5"] and 1.5 < walk["pile_length_m"] < 3
     for f in ("fig6/fig6.png", "fig7/fig7.png", "fig7/logs/torsional-windows-seed2000.png"):
         assert (tmp_path / f).stat().st_size > 0
 

@@ -6,7 +6,11 @@ held (`compliant = []`) and the open-loop `serpenoid`, each on the seeded rock p
 centre of mass in the floor's plane, sampled once per nominal wave period from the end of the
 ramp-in, whole periods only): forward progress into the pile (along +x), the stalled rate
 (the last periods went nowhere), and cycles per metre over the period-sampled path, with
-paired comparisons of progress against the serpenoid.
+paired comparisons of progress against the serpenoid. Beside them, from the same ground truth,
+each trial's heading walk (tools.experiments.heading): how far the body's axis turned, how much
+of its sideways movement came from turning and how much from slipping across its axis, and per
+controller the pooled heading diffusion with the chance that a walk of that size alone stays
+within the piles' sides (a second figure beside the over-count).
 """
 
 from __future__ import annotations
@@ -15,6 +19,9 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
+
+from . import heading
 from .constants import constants_of, controllers_of
 from .runner import Trial
 from .stats import mean_sd, median, paired_permutation
@@ -80,17 +87,52 @@ def run(trial: Trial) -> dict:
     log = Path(trial.out) / "logs" / f"{p['controller']}-seed{p['seed']}.mcap"
     first = p["seed"] == SEED and p["controller"] == "torsional-windows"
     world = f"rocks:{p['seed']}"
-    summary, _, how = run_3d(name, constants, world, p["time"] - 1.0, log,
-                             picture_at=p["time"] - 0.2 if first else None,
-                             until=pile_exit(pile_box(world)))
+    summary, samples, how = run_3d(name, constants, world, p["time"] - 1.0, log,
+                                   picture_at=p["time"] - 0.2 if first else None,
+                                   until=pile_exit(pile_box(world)), sample=_pose)
+    t, axis, x, y = np.array(samples, dtype=float).reshape(-1, 4).T
+    turns = heading.walk(t, axis, np.column_stack([x, y]), summary["wave_period_s"],
+                         start=summary["measured_from_s"])
     return {"controller": p["controller"], "seed": p["seed"],
             "over": summary["reason"] == OVER, "end": summary["reason"],
             "progress_m": summary["progress_m"], "stuck": summary["stalled"],
             "cycles": summary["cycles"], "cycles_per_m": summary["cycles_per_m"],
             "distance_m": summary["distance_m"], "path_length_m": summary["path_length_m"],
             "stalled_fraction": summary["stalled_fraction"],
-            "time_s": summary["control_time_s"], "log": str(log), "constants": constants,
+            "time_s": summary["control_time_s"], "heading": turns.as_dict(),
+            "log": str(log), "constants": constants,
             "picture": str(log.with_suffix(".png")) if how else None, "picture_made_by": how}
+
+
+def _pose(backend) -> tuple[float, float, float, float]:
+    """(t, body axis, centre of mass x, y): what the heading walk is measured from."""
+    centre = backend.centre_of_mass()
+    return (backend.time, heading.body_axis(backend.module_positions()), float(centre[0]),
+            float(centre[1]))
+
+
+def heading_summary(rows: list[dict]) -> dict:
+    """The controller's heading walk over its trials (tools.experiments.heading): the pooled
+    diffusion (squared heading steps over all trials' metres), the mean sideways movement
+    made by turning and by slipping (absolute values), and how often a heading walk of that
+    diffusion alone would cross these piles: their mean length from the front half's last
+    module at the start to the far edge, within their mean half-width."""
+    from sim.robots import SNAKE18
+    walks = [r["heading"] for r in rows]
+    metres = sum(w["length_m"] for w in walks)
+    squares = sum(w["diffusion_deg2_per_m"] * w["length_m"] for w in walks
+                  if w["diffusion_deg2_per_m"] is not None)
+    boxes = [pile_box(f"rocks:{r['seed']}") for r in rows]
+    length = float(np.mean([b[1] for b in boxes])) + SNAKE18.module_length * SNAKE18.n_modules / 2
+    half_width = float(np.mean([(b[3] - b[2]) / 2 for b in boxes]))
+    diffusion = squares / metres if metres > 0 else None
+    return {"diffusion_deg2_per_m": None if diffusion is None else round(diffusion, 1),
+            "lateral_turned_m": round(float(np.mean([abs(w["lateral_turned_m"]) for w in walks])), 3),
+            "lateral_slipped_m": round(float(np.mean([abs(w["lateral_slipped_m"]) for w in walks])), 3),
+            "pile_length_m": round(length, 3), "pile_half_width_m": round(half_width, 3),
+            "chance_within": None if diffusion is None
+            else heading.chance_within(diffusion, half_width, length),
+            "diffusion_for_4_of_5": heading.diffusion_for(0.8, half_width, length)}
 
 
 def report(trials: list[Trial], results: list[dict], opts) -> dict:
@@ -106,6 +148,7 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
                     "cycles_per_m_median": median(cpm),
                     "stuck": sum(r["stuck"] for r in rows), "n": len(rows),
                     "over": sum(r["over"] for r in rows),
+                    "heading": heading_summary(rows),
                     "progress": progress}
     comparisons = []
     for c in [c for c in by if c != "serpenoid" and "serpenoid" in by]:
@@ -118,10 +161,13 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
     with open(out / "fig7.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["controller", "seed", "progress_m", "over", "stuck", "cycles_per_m",
-                    "distance_m"])
+                    "distance_m", "end", "heading_change_deg", "lateral_turned_m",
+                    "lateral_slipped_m"])
         for r in results:
+            h = r["heading"]
             w.writerow([r["controller"], r["seed"], r["progress_m"], r["over"], r["stuck"],
-                        r["cycles_per_m"], r["distance_m"]])
+                        r["cycles_per_m"], r["distance_m"], r["end"], h["heading_change_deg"],
+                        h["lateral_turned_m"], h["lateral_slipped_m"]])
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
