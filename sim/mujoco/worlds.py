@@ -16,7 +16,7 @@ HELP = "flat | rock | rocks:SEED[:COUNT] | platform[:HEIGHT[:AT]]"
 def single_rock(spec: RobotSpec = SNAKE18) -> World3D:
     """A flat-topped rock 0.12 m high under the back half of the body; the front half sticks
     out over its edge (cantilevered), with the floor 0.12 m below it."""
-    length = spec.n_modules * spec.module_length
+    length = spec.body_length
     h = 0.12
     rock = Rock((-0.75 * length, 0.0, h / 2), (0.25 * length + 0.05, 0.3, h / 2))
     return World3D("rock", (rock,), start=(0.0, 0.0, h))
@@ -30,7 +30,7 @@ def rock_pile(seed: int, count: int = 80, spec: RobotSpec = SNAKE18) -> World3D:
     if count < 1:
         raise ValueError(f"a rock pile needs at least one rock, not {count}")
     rng = np.random.default_rng(seed)
-    length = spec.n_modules * spec.module_length
+    length = spec.body_length
     lane = spec.module_diameter / 2 + 0.01
     rocks = []
     while len(rocks) < count:

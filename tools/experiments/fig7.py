@@ -111,20 +111,25 @@ def _pose(backend) -> tuple[float, float, float, float]:
             float(centre[1]))
 
 
-def heading_summary(rows: list[dict]) -> dict:
+def pile_extent(seeds) -> tuple[float, float]:
+    """The piles' mean length from the front half's last module at the start (half a body
+    length behind the head, which lies at x = 0) to the far edge, and their mean half-width."""
+    from sim.robots import SNAKE18
+    boxes = [pile_box(f"rocks:{s}") for s in seeds]
+    return (float(np.mean([b[1] for b in boxes])) + SNAKE18.body_length / 2,
+            float(np.mean([(b[3] - b[2]) / 2 for b in boxes])))
+
+
+def heading_summary(rows: list[dict], length: float, half_width: float, needed: float) -> dict:
     """The controller's heading walk over its trials (tools.experiments.heading): the pooled
     diffusion (squared heading steps over all trials' metres), the mean sideways movement
     made by turning and by slipping (absolute values), and how often a heading walk of that
-    diffusion alone would cross these piles: their mean length from the front half's last
-    module at the start to the far edge, within their mean half-width."""
-    from sim.robots import SNAKE18
+    diffusion alone would cross piles `length` m long within `half_width` m (pile_extent);
+    `needed` is the diffusion at which that chance is 4 in 5."""
     walks = [r["heading"] for r in rows]
     metres = sum(w["length_m"] for w in walks)
     squares = sum(w["diffusion_deg2_per_m"] * w["length_m"] for w in walks
                   if w["diffusion_deg2_per_m"] is not None)
-    boxes = [pile_box(f"rocks:{r['seed']}") for r in rows]
-    length = float(np.mean([b[1] for b in boxes])) + SNAKE18.module_length * SNAKE18.n_modules / 2
-    half_width = float(np.mean([(b[3] - b[2]) / 2 for b in boxes]))
     diffusion = squares / metres if metres > 0 else None
     return {"diffusion_deg2_per_m": None if diffusion is None else round(diffusion, 1),
             "lateral_turned_m": round(float(np.mean([abs(w["lateral_turned_m"]) for w in walks])), 3),
@@ -132,7 +137,7 @@ def heading_summary(rows: list[dict]) -> dict:
             "pile_length_m": round(length, 3), "pile_half_width_m": round(half_width, 3),
             "chance_within": None if diffusion is None
             else heading.chance_within(diffusion, half_width, length),
-            "diffusion_for_4_of_5": heading.diffusion_for(0.8, half_width, length)}
+            "diffusion_for_4_of_5": needed}
 
 
 def report(trials: list[Trial], results: list[dict], opts) -> dict:
@@ -140,6 +145,9 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     by = {c: sorted((r for r in results if r["controller"] == c), key=lambda r: r["seed"])
           for c in names(opts)}
+    # every controller ran on the same piles: their extent, and the walk 4 of 5 needs, once
+    length, half_width = pile_extent(sorted({r["seed"] for r in results}))
+    needed = heading.diffusion_for(0.8, half_width, length)
     table = {}
     for c, rows in by.items():
         progress = [r["progress_m"] for r in rows]
@@ -148,7 +156,7 @@ def report(trials: list[Trial], results: list[dict], opts) -> dict:
                     "cycles_per_m_median": median(cpm),
                     "stuck": sum(r["stuck"] for r in rows), "n": len(rows),
                     "over": sum(r["over"] for r in rows),
-                    "heading": heading_summary(rows),
+                    "heading": heading_summary(rows, length, half_width, needed),
                     "progress": progress}
     comparisons = []
     for c in [c for c in by if c != "serpenoid" and "serpenoid" in by]:
