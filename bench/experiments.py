@@ -28,7 +28,8 @@ from pathlib import Path
 
 from tools.cli import build_parser
 from tools.experiments import fig10
-from tools.experiments.runner import run_one, run_trials
+from tools.experiments.runner import run_trials
+from tools.experiments.trial import run_one
 
 
 def bare_engine_period_us(seed: int, periods: int = 2000) -> float:

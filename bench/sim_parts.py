@@ -10,9 +10,9 @@ run (BENCHMARKS.md, "Issue 15, seventh pass"):
    on it as the daemon's raw-frame log has: in one call (`send_all`) against one `send` each.
 3. Reading a minute's log (a 60 s lockstep run of `sea control --sim pegs:1`, written first):
    one channel (/shape, what `sea log plot`'s preset reads), every channel, and the metadata,
-   through tools/mcapscan.py (`read_messages`, `read_metadata`) against the mcap library's
-   StreamReader (`tools.mcaplog.records`, as read_messages read them before: every record
-   parsed, JSON by `json`).
+   through tools/logs/scan.py (`read_messages`, `read_metadata`) against the mcap library's
+   StreamReader (as read_messages read them before: every record parsed, JSON by `json`; no
+   CRC checked, where tools/logs/scan.py checks every chunk's).
 
 Each figure is the best of `--repeats` (a part's own cost, not the machine's drift).
 """
@@ -29,13 +29,14 @@ from pathlib import Path
 
 import numpy as np
 from mcap.records import Channel, Message, Metadata
+from mcap.stream_reader import StreamReader
 
 from sim import motor
 from sim.inprocess import pair
 from sim.robots import SNAKE18, ideal_backend
 from sim.server import SimulatedModules
 from tools.cli import main as sea
-from tools.mcaplog import read_messages, read_metadata, records
+from tools.logs.reader import read_messages, read_metadata
 
 
 def best(fn, repeats: int, inner: int = 1) -> float:
@@ -86,6 +87,12 @@ def feedback_frames(repeats: int) -> dict:
     finally:
         host.shutdown()
     return {"send_all_us": new * 1e6, "one_by_one_us": old * 1e6, "ratio": old / new}
+
+
+def records(path: Path):
+    """Every record by the mcap library's StreamReader, in file order."""
+    with open(path, "rb") as f:
+        yield from StreamReader(f, skip_magic=False).records
 
 
 def library_read(path: Path, topics: set[str] | None) -> int:
@@ -141,7 +148,7 @@ def main() -> None:
     print(f"a 64 s run's log ({r['log_bytes'] / 1e6:.1f} MB):")
     for name in ("shape", "json_channels", "metadata"):
         p = r[name]
-        print(f"  {name}: tools.mcapscan {p['scan_s'] * 1e3:.1f} ms, the mcap library's "
+        print(f"  {name}: tools.logs.scan {p['scan_s'] * 1e3:.1f} ms, the mcap library's "
               f"StreamReader {p['library_s'] * 1e3:.1f} ms (x{p['ratio']:.1f})")
 
 

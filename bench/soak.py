@@ -4,7 +4,7 @@ the modules send, a module reboot every ten minutes.
     python bench/soak.py [--hours 1] [--loss 0.01] [--reboot-every 600] [--world ideal]
                          [--out DIR] [--json]
 
-The run and its checks are `tools.soak` (the CI runs a one-minute variant of it in
+The run and its checks are `tools.experiments.soak` (the CI runs a one-minute variant of it in
 tests/test_soak.py). Reported: simulated and wall time, sessions (the daemon is restarted after
 each reboot's safe stop, as the documented policy has it), safe stops and false ones, cycles,
 frames lost by kind against what the host counted, log size, peak memory after the baseline and
@@ -32,7 +32,7 @@ from pathlib import Path
 
 from tools.daemon.loop import default_lost_after
 from tools.daemon.session import default_watchdog_ms
-from tools.soak import soak
+from tools.experiments.soak import soak
 
 
 def rss_now_mb() -> float:

@@ -89,8 +89,7 @@ def measure(t, path, period: float, *, start: float = 0.0, body_length: float,
     path_length = float(np.linalg.norm(np.diff(raw, axis=0), axis=1).sum()) if len(raw) else 0.0
     if periods < 1:
         return Progress(period, start, 0, None, None, [0.0, 0.0], None, path_length, 0, False)
-    at = start + period * np.arange(periods + 1)
-    samples = np.stack([np.interp(at, t, xy[:, 0]), np.interp(at, t, xy[:, 1])], axis=1)
+    samples = period_samples(t, xy, period, start, periods)
     steps = np.diff(samples, axis=0)
     lengths = np.linalg.norm(steps, axis=1)
     distance = float(lengths.sum())
@@ -101,6 +100,20 @@ def measure(t, path, period: float, *, start: float = 0.0, body_length: float,
     return Progress(period, start, periods, distance,
                     periods / distance if distance > 0 else None, net.tolist(),
                     float(net @ u), path_length, int((lengths < threshold).sum()), stalled)
+
+
+def period_samples(t, path, period: float, start: float = 0.0,
+                   periods: int | None = None) -> np.ndarray:
+    """(periods + 1, 2) points of a path (x, y) at `start` and every whole `period` after it, up
+    to the last sample's time: what `measure` measures between (`periods`: how many; all
+    that fit by default)."""
+    t = np.asarray(t, dtype=float)
+    xy = np.asarray(path, dtype=float)[:, :2]
+    if periods is None:
+        periods = int(math.floor((t[-1] - start) / period + 1e-9)) if len(t) and \
+            t[-1] >= start else -1
+    at = start + period * np.arange(periods + 1)
+    return np.stack([np.interp(at, t, xy[:, 0]), np.interp(at, t, xy[:, 1])], axis=1)
 
 
 def describe(p: dict) -> str:

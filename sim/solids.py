@@ -2,7 +2,7 @@
 Foxglove's 3-D panel and by `sea log render`).
 
 Plain data, no viewer's types: `sim` depends on nothing above it, and the log writer turns
-these into `foxglove.SceneUpdate` entities (tools/scene.py). A solid is a box, a cylinder or a
+these into `foxglove.SceneUpdate` entities (tools/logs/scene.py). A solid is a box, a cylinder or a
 sphere with its full extents along its own axes (a cylinder's axis is its z, as Foxglove's
 `CylinderPrimitive` has it; a capsule is drawn as the cylinder of its whole length). Fixed
 solids (pegs, rocks) carry their pose; moving ones (the robot's modules and trunk, a platform)

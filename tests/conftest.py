@@ -43,15 +43,32 @@ def snake(channel):
         bus.shutdown()
 
 
+def logged_run(tmp_path_factory, world: str, duration: float, ramp: float):
+    """The log of a lockstep run of the default controller on `world` (`sea control --sim`)."""
+    from tools.cli import main
+    path = tmp_path_factory.mktemp("run") / "run.mcap"
+    assert main(["control", "--sim", world, "--duration", str(duration), "--ramp", str(ramp),
+                 "--quiet", "--log", str(path)]) == 0
+    return path
+
+
 @pytest.fixture(scope="session")
 def run_log(tmp_path_factory):
     """A short embedded run's log (1 s between 0.2 s ramps, read only): every channel, zstd
     chunks, Foxglove's protobuf messages."""
-    from tools.cli import main
-    path = tmp_path_factory.mktemp("run") / "run.mcap"
-    assert main(["control", "--sim", "pegs:1", "--duration", "1", "--ramp", "0.2", "--quiet",
-                 "--log", str(path)]) == 0
-    return path
+    return logged_run(tmp_path_factory, "pegs:1", 1, 0.2)
+
+
+@pytest.fixture(scope="session")
+def chunked_log(tmp_path_factory):
+    """A 4 s run on the ideal modules: a dozen chunks (read only)."""
+    return logged_run(tmp_path_factory, "ideal", 4, 0.5)
+
+
+@pytest.fixture(scope="session")
+def pegs_log(tmp_path_factory):
+    """14 s in pegs:1 after a 1 s ramp: two whole wave periods (read only)."""
+    return logged_run(tmp_path_factory, "pegs:1", 14, 1)
 
 
 @pytest.fixture

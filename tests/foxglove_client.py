@@ -12,7 +12,7 @@ from types import SimpleNamespace
 
 from websockets.sync.client import connect
 
-from tools.protodecode import Decoder
+from tools.logs.protobuf import Decoder
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 MESSAGE_DATA = 0x01  # opcode of a binary message-data frame (server to client)

@@ -20,7 +20,7 @@ from sea_modules.cannelloni import CannelloniClient, CannelloniServer, PeerClose
 from sea_modules.cannelloni.wire import WireError, decode, encode
 from sim.server import SimulatedModules
 from tools.cli import main
-from tools.mcaplog import read_messages
+from tools.logs.reader import read_messages
 
 from across import realtime_across
 

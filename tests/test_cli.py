@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+
+import pytest
 
 
 def sea(*args: str) -> subprocess.CompletedProcess:
@@ -71,3 +74,47 @@ def test_sea_control_help_gives_the_exit_codes_it_uses():
     assert "3 for the environment (a bus that cannot be opened, modules missing at discovery" \
         in text
     assert "a safe stop, modules missing" not in text
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc, where no "
+                    "file can be created")
+def test_a_log_path_that_cannot_be_written_is_the_environment_exit_3():
+    r = sea("control", "--sim", "ideal", "--duration", "0.5", "--log", "/proc/x.mcap")
+    assert r.returncode == 3, r.stderr
+    assert "/proc/x.mcap: No such file or directory" in r.stderr
+    assert "exited with" not in r.stderr and "Traceback" not in r.stderr
+
+
+def test_demo_names_only_options_it_has():
+    for extra in ((), ("--goal", "1,0")):
+        r = sea("demo", "--duration", "0", *extra)
+        assert r.returncode == 2, r.stderr
+        assert "--duration 0: a positive number of seconds" in r.stderr
+        assert "--rate" not in r.stderr and "--lost-after" not in r.stderr
+        assert "Traceback" not in r.stderr
+
+
+def test_a_fault_run_and_its_log_read_as_words(tmp_path):
+    """A trip in the ramp-in is said as such; counts are words, not Python's dicts; a lockstep
+    run's log has no lateness to show (not `None/None`)."""
+    log = tmp_path / "fault.mcap"
+    r = sea("control", "--sim", "ideal", "--duration", "2", "--fault", "busoff:3@0.5", "--log",
+            str(log))
+    assert r.returncode == 1, r.stderr
+    assert "lost module(s) [3] during the 2 s ramp in, 0.5" in r.stdout
+    assert "faults injected: busoff 1; frames lost: " in r.stdout and "{" not in r.stdout
+    info = sea("log", "info", str(log))
+    assert info.returncode == 0 and "None" not in info.stdout and "lateness" not in info.stdout
+    assert "execution p50/p99 " in info.stdout
+
+
+def test_render_of_a_log_without_a_world_says_which_runs_have_one(tmp_path):
+    from tools.logs.run_log import McapLog
+    path = tmp_path / "hub-run.mcap"
+    log = McapLog(path, process=False)
+    log.write("/events", 0.0, {"level": "info", "kind": "start", "text": "a run"})
+    log.close()
+    r = sea("log", "render", str(path), "-o", str(tmp_path / "x.png"))
+    assert r.returncode == 2
+    assert "only a run in one of the embedded simulator's worlds" in r.stderr
+    assert "version" not in r.stderr

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from tools.cli import main
-from tools.mcaplog import is_finished, read_messages
+from tools.logs.reader import is_finished, read_messages
 
 SEA = [sys.executable, "-m", "tools.cli"]
 STALL_PROOF = ["--watchdog-ms", "1000", "--lost-after", "50"]  # see the realtime test
@@ -223,7 +223,7 @@ def test_sigkill_mid_run_then_recover(tmp_path, reaped, capsys):
     proc.wait(timeout=10)
     assert not is_finished(log)
     assert main(["log", "info", str(log)]) == 0  # reads an unfinished file
-    assert "UNFINISHED" in capsys.readouterr().out
+    assert "UNFINISHED" in (out := capsys.readouterr().out) and "killed?" in out
     assert main(["log", "recover", str(log), "-o", str(fixed)]) == 0
     assert is_finished(fixed)
     from mcap.reader import make_reader
@@ -232,6 +232,8 @@ def test_sigkill_mid_run_then_recover(tmp_path, reaped, capsys):
     assert summary.statistics.message_count >= 300 * 3
     assert {c.topic for c in summary.channels.values()} >= {"/joints", "/shape", "/loop",
                                                               "/scene", "/tf", "/log"}
+    topics = [c.topic for c in summary.channels.values()]
+    assert len(topics) == len(set(topics))  # each channel once
     # every record copied as it was: Foxglove's protobuf messages decode, the same as before
     killed = [(tp, t) for tp, t, _ in read_messages(log, {"/scene", "/joints"})]
     assert [(tp, t) for tp, t, _ in read_messages(fixed, {"/scene", "/joints"})] == killed
@@ -240,9 +242,11 @@ def test_sigkill_mid_run_then_recover(tmp_path, reaped, capsys):
 
 
 @pytest.mark.slow
-def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path, reaped):
+def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path, reaped, capsys):
     """SIGKILL to the daemon alone: the log writer sees its pipe close and finishes the file,
-    which then has a summary and everything handed over before the kill."""
+    which then has a summary and everything handed over before the kill; `sea log info` says
+    the run wrote no ending, and `sea log recover` copies each channel once (the summary's
+    copies of the schemas and channels are not the data's)."""
     log = tmp_path / "orphan.mcap"
     proc = sea("control", "--sim", "free", "--realtime", "--duration", "inf", "--log", str(log),
                *STALL_PROOF)
@@ -257,6 +261,16 @@ def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path, reaped):
     from mcap.reader import make_reader
     with open(log, "rb") as f:
         assert make_reader(f).get_summary().statistics.message_count >= 300 * 3
+    assert main(["log", "info", str(log)]) == 0
+    assert "finished, but the run ended without a stop record (killed?)" in \
+        capsys.readouterr().out
+    fixed = tmp_path / "fixed.mcap"
+    assert main(["log", "recover", str(log), "-o", str(fixed)]) == 0
+    with open(log, "rb") as f, open(fixed, "rb") as g:
+        before, after = make_reader(f).get_summary(), make_reader(g).get_summary()
+    assert len(after.channels) == len(before.channels) and len(after.schemas) == len(
+        before.schemas)
+    assert after.statistics.message_count == before.statistics.message_count
 
 
 @pytest.fixture
@@ -382,7 +396,7 @@ def test_the_hexapod_world_served_by_sea_sim_in_another_process(hub, tmp_path):
 def test_the_log_backlog_is_bounded_and_loses_nothing(tmp_path):
     """A producer faster than the writer (a lockstep run) waits for it rather than grow its
     batch or the pipe without end; every message still reaches the file."""
-    from tools.mcaplog import BATCH, McapLog
+    from tools.logs.run_log import BATCH, McapLog
     log = McapLog(tmp_path / "b.mcap")
     joints = {k: [0.123456789] * 18 for k in ("setpoint", "position", "deflection", "torque")}
     deepest, n = 0, 20000
@@ -399,7 +413,7 @@ def test_a_lockstep_runs_writer_takes_only_idle_time_and_loses_nothing(tmp_path,
     """`background=True` (the session's for a lockstep run): the writer process runs at
     SCHED_IDLE, and a producer that outruns it still gets every message into the file.
     Without it the writer keeps the caller's policy (a realtime run's)."""
-    from tools.mcaplog import McapLog
+    from tools.logs.run_log import McapLog
     policies = {}
     for background in (True, False):
         path = tmp_path / f"bg-{background}.mcap"
@@ -428,7 +442,7 @@ def test_a_background_writer_is_waited_for_while_it_works_not_when_it_hangs(tmp_
     is an error. Real processes stand in for the writer: one that computes for a second
     before it answers, one that sleeps."""
     import pickle
-    from tools import mcaplog
+    from tools.logs import run_log as mcaplog
     monkeypatch.setattr(mcaplog, "ANSWER_WITHIN", 0.2)
     answer = pickle.dumps({"written": 7})
     busy = ("import sys, time\nend = time.process_time() + 1.0\n"
@@ -457,7 +471,7 @@ def test_a_background_writer_is_waited_for_while_it_works_not_when_it_hangs(tmp_
 
 
 def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):
-    from tools.mcaplog import McapLog
+    from tools.logs.run_log import McapLog
     log = McapLog(tmp_path / "d.mcap")
     log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "before"})
     log.flush()
@@ -468,7 +482,7 @@ def test_a_dead_log_writer_is_an_error_not_a_hang(tmp_path):
 
 
 def test_a_log_that_cannot_be_opened_says_why(tmp_path):
-    from tools.mcaplog import McapLog
+    from tools.logs.run_log import McapLog
     log = McapLog(tmp_path / "missing" / "x.mcap")
     # the writer process could not open it: the OS's error, with the path (exit 3 in `sea`)
     with pytest.raises(FileNotFoundError) as caught:
@@ -480,7 +494,8 @@ def test_a_log_that_cannot_be_opened_says_why(tmp_path):
 def test_the_writer_process_writes_what_the_callers_thread_writes(tmp_path):
     """The same messages written by the writer process and in the caller's thread
     (`process=False`, as `recover` writes) give the same file contents, record for record."""
-    from tools.mcaplog import McapLog, read_metadata
+    from tools.logs.run_log import McapLog
+    from tools.logs.reader import read_metadata
     paths = []
     for process in (True, False):
         path = tmp_path / f"log-{process}.mcap"
@@ -499,13 +514,13 @@ def test_the_writer_process_writes_what_the_callers_thread_writes(tmp_path):
 
 
 def test_the_logs_json_reads_back_as_jsons_does():
-    """tools.logfile.encode (orjson, json where orjson would differ) against json.dumps, over
+    """tools.logs.writer.encode (orjson, json where orjson would differ) against json.dumps, over
     the values a log holds: floats of every size, NaN and infinities, None, numpy scalars."""
     import math
 
     import numpy as np
 
-    from tools.logfile import encode
+    from tools.logs.writer import encode
     rng = np.random.default_rng(3)
     messages = [{"torque": (rng.normal(size=18) * 10.0 ** rng.uniform(-12, 12, 18)).tolist(),
                  "status": rng.integers(0, 64, 18).tolist(), "fresh": [True, False] * 9}

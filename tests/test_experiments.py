@@ -149,6 +149,19 @@ def test_fig10_short_variant_runs_every_controller(tmp_path, capsys):
     assert len((tmp_path / "fig10" / "fig10.csv").read_text().splitlines()) == 15
     assert (tmp_path / "fig10" / "fig10.png").stat().st_size > 0
     assert doc["physics"] == "planar" and {t["physics"] for t in doc["trials"]} == {"planar"}
+    # the picture: each mean a bar of its own colour, in the legend, behind the trials' bars
+    from matplotlib.colors import same_color, to_rgb
+    fig = fig10.figure(doc["table"])
+    top = fig.axes[0]
+    assert "mean, sd" in [t.get_text() for t in top.get_legend().get_texts()]
+
+    def coloured(colour):  # by hue, whatever the alpha
+        return [c for c in top.collections if same_color(to_rgb(c.get_color()[0]), colour)]
+    means = [c for c in coloured(fig10.MEAN) if c.get_linewidth()[0] == 5]
+    trials = [c for colour in fig10.COLOURS.values() for c in coloured(colour)]
+    assert len(means) == len(names) and len(trials) == len(names)  # one trial each
+    assert not any(same_color(fig10.MEAN, colour) for colour in fig10.COLOURS.values())
+    assert all(c.get_zorder() > m.get_zorder() for c in trials for m in means)
 
 
 @pytest.mark.slow

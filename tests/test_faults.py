@@ -22,7 +22,7 @@ from sim.server import SimulatedModules
 from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session
 from tools.cli.log import frames as log_frames
-from tools.mcaplog import read_messages
+from tools.logs.reader import read_messages
 
 
 def test_fault_specs_parse_and_bad_ones_are_named():

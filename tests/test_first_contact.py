@@ -19,7 +19,7 @@ import pytest
 from controller.registry import build
 from tools.daemon.session import Session, run_session
 from tools.daemon.stats import LoopStats
-from tools.mcaplog import read_messages
+from tools.logs.reader import read_messages
 
 ROOT = Path(__file__).resolve().parents[1]
 SEA = [sys.executable, "-m", "tools.cli"]

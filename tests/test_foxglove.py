@@ -20,7 +20,7 @@ from mcap.reader import make_reader
 
 from foxglove_client import LiveClient
 from tools.cli import main
-from tools.mcaplog import read_messages, read_metadata
+from tools.logs.reader import read_messages, read_metadata
 
 ROOT = Path(__file__).resolve().parents[1]
 SEA = [sys.executable, "-m", "tools.cli"]
@@ -44,7 +44,7 @@ def _published(name: str):
 
 
 def test_the_scene_is_foxglove_scene_update_and_every_message_decodes(demo_log):
-    from tools.protodecode import Decoder
+    from tools.logs.protobuf import Decoder
     decoder = Decoder()
     with open(demo_log, "rb") as f:
         reader = make_reader(f)
@@ -219,7 +219,7 @@ def test_sea_log_render_draws_the_planar_and_the_3d_worlds(demo_log, tmp_path):
 
 
 def test_the_shipped_layout_is_the_generated_one_and_names_logged_topics(demo_log):
-    from tools.layout import layout_json
+    from tools.logs.foxglove_layout import layout_json
     shipped = (ROOT / "docs" / "foxglove-layout.json").read_text()
     assert shipped == layout_json()
     text = json.dumps(json.loads(shipped))

@@ -1,4 +1,4 @@
-"""The log's fast reader (tools/mcapscan.py) against the mcap library's own readers, on a real
+"""The log's fast reader (tools/logs/scan.py) against the mcap library's own readers, on a real
 run's log: the same records, finished or torn anywhere, and the JSON read back as `json` reads
 it."""
 
@@ -11,9 +11,9 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
 
-from tools.logfile import LogFile
-from tools.mcaplog import read_messages, read_metadata, records
-from tools.mcapscan import scan
+from tools.logs.writer import LogFile
+from tools.logs.reader import read_messages, read_metadata, records
+from tools.logs.scan import scan
 
 
 def library_messages(path) -> list[tuple[str, int, bytes]]:
@@ -22,11 +22,23 @@ def library_messages(path) -> list[tuple[str, int, bytes]]:
         return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()]
 
 
-def stream_messages(path) -> list[tuple[str, int, bytes]]:
-    """Any file's messages in file order, by the mcap library's StreamReader, up to the first
-    incomplete record (tools.mcaplog.records)."""
+def library_records(path):
+    """Every record the mcap library's StreamReader reads, in file order, up to the first
+    incomplete one."""
+    with open(path, "rb") as f:
+        it = iter(StreamReader(f, skip_magic=False).records)
+        while True:
+            try:
+                yield next(it)
+            except Exception:  # StopIteration at the end, EndOfFile or a torn record
+                return
+
+
+def stream_messages(path, read=library_records) -> list[tuple[str, int, bytes]]:
+    """Any file's messages in file order, by the mcap library's StreamReader (or `read`), up
+    to the first incomplete record."""
     channels, out = {}, []
-    for r in records(path):
+    for r in read(path):
         if hasattr(r, "topic"):
             channels[r.id] = r.topic
         elif isinstance(r, Message) and r.channel_id in channels:
@@ -62,6 +74,7 @@ def test_a_finished_log_reads_as_the_mcap_library_reads_it(run_log):
     assert len({topic for topic, _, _ in want}) >= 9  # /joints ... /scene, /tf, /com, /log
     assert sorted(scanned_messages(run_log)) == sorted(want)
     assert scanned_messages(run_log) == stream_messages(run_log)  # and in file order
+    assert stream_messages(run_log, records) == stream_messages(run_log)  # the readers' records
     with open(run_log, "rb") as f:
         summary = make_reader(f).get_summary()
     assert len(want) == summary.statistics.message_count
@@ -72,18 +85,19 @@ def test_a_finished_log_reads_as_the_mcap_library_reads_it(run_log):
 
 def test_a_torn_log_reads_to_the_same_record_as_the_stream_reader(run_log, tmp_path):
     """Cut anywhere (a killed writer), the file reads up to its last complete record: the
-    messages the mcap library's StreamReader (tools.mcaplog.records) gets from it."""
+    messages the mcap library's StreamReader gets from it."""
     data = run_log.read_bytes()
     torn = tmp_path / "torn.mcap"
     for cut in [9, 20, 100, *range(1000, len(data), len(data) // 13), len(data) - 30]:
         torn.write_bytes(data[:cut])
-        assert scanned_messages(torn) == stream_messages(torn), cut
+        assert scanned_messages(torn) == stream_messages(torn) == \
+            stream_messages(torn, records), cut
     torn.write_bytes(data[:2000] + b"\x06" + (2 ** 63).to_bytes(8, "little"))  # garbage length
     assert len(scanned_messages(torn)) <= len(library_messages(run_log))
 
 
 def test_json_messages_read_back_as_json_reads_them(run_log, tmp_path):
-    """orjson reads what orjson wrote; what tools.logfile.encode left to `json` (NaN,
+    """orjson reads what orjson wrote; what tools.logs.writer.encode left to `json` (NaN,
     infinities, integers beyond 64 bits) and strings with JSON's separators take `json`."""
     ours = {"/joints", "/shape", "/loop", "/events", "/can", "/world"}
     got = [m for _, _, m in read_messages(run_log, ours)]

@@ -91,7 +91,7 @@ def test_the_worker_refuses_out_of_order_calls():
 def test_a_daemon_run_with_overlap_logs_what_one_without_does(tmp_path):
     """The whole stack, lockstep, on the peg board: the overlapped run's joints, shape and
     world topics are the same as the run's that steps in one piece."""
-    from tools.mcaplog import read_messages
+    from tools.logs.reader import read_messages
 
     def run(overlap: bool) -> dict:
         log = tmp_path / f"{overlap}.mcap"

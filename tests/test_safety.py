@@ -23,7 +23,7 @@ from sim.server import SimulatedModules
 from tools.cli import main
 from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session
-from tools.mcaplog import read_messages
+from tools.logs.reader import read_messages
 
 
 class Wild:

@@ -1,11 +1,11 @@
 """The soak's short variant (bench/soak.py runs the hour): a minute of simulated time with 1 %
-frame loss and a reboot every 20 s, checked by tools.soak's accounting."""
+frame loss and a reboot every 20 s, checked by tools.experiments.soak's accounting."""
 
 from __future__ import annotations
 
 import pytest
 
-from tools.soak import reboot_plan, soak
+from tools.experiments.soak import reboot_plan, soak
 
 
 @pytest.mark.slow

@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 
 from controller.registry import build
-from controller.steering import SteeredController
-from tools.mcaplog import read_messages
-from tools.steer import SteerClient, SteerRefused
+from controller.steering import SteeredController, SteeredShape
+from tools.cli import main
+from tools.logs.reader import read_messages
+from tools.daemon.steer_client import SteerClient, SteerRefused
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -288,7 +289,7 @@ def test_a_foxglove_panel_steers_through_the_live_view(tmp_path):
         ({"kappa": 0.2}, True), ({"kappa": 5.0}, False)]
 
 
-def test_a_planner_steps_a_synchronised_run_tick_by_tick(tmp_path):
+def test_a_planner_steps_a_synchronised_run_tick_by_tick(tmp_path, capsys):
     """--command-sync: the run waits at each tick for the planner's step, whose targets are
     taken there; every reply is the next tick's state, with the pose."""
     from tools.daemon.session import Session, run_session
@@ -306,11 +307,24 @@ def test_a_planner_steps_a_synchronised_run_tick_by_tick(tmp_path):
             state = planner.step()
             while state.get("ok"):
                 ticks.append((state["t"], len(state["pose"]["modules"])))
+                if len(ticks) == 2:  # `sea steer --get` while the run waits: the limits too
+                    assert main(["steer", "--socket", str(sock), "--get"]) == 0
+                    got = capsys.readouterr().out
+                    kappa = SteeredShape(build("nine-windows").shape).limits["kappa"]
+                    assert f"{kappa.low:g} to {kappa.high:g}, {kappa.rate:g} /s" in got
+                    assert "target" in got and "omega" in got
                 state = planner.step(kappa=0.1 * len(ticks) % 0.3)
             assert state.get("done")
     finally:
         runner.join(60)
     assert out["exit"] == 0
+    # `sea log info`: the commands summed up (count, range); each one with --events
+    assert main(["log", "info", str(tmp_path / "sync.mcap")]) == 0
+    info = capsys.readouterr().out
+    assert "commands: 7 from 0.50 to 3.50 s, 7 taken, 0 refused; kappa " in info
+    assert "command taken" not in info
+    assert main(["log", "info", str(tmp_path / "sync.mcap"), "--events"]) == 0
+    assert capsys.readouterr().out.count("command taken") == 7
     assert [round(t, 2) for t, _ in ticks] == [0.5 * k for k in range(1, 8)]  # 0.5 to 3.5 s
     assert all(n == 18 for _, n in ticks)
     taken = [(round(t, 2), m["params"]) for _, t, m in read_messages(tmp_path / "sync.mcap",

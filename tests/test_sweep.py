@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 
 from tools.experiments import sweep
-from tools.experiments.runner import Trial, TrialError, run_trials
+from tools.experiments.runner import run_trials
+from tools.experiments.trial import Trial, TrialError
 from tools.experiments.store import ResultStore, StoreError
 
 try:

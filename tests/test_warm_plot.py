@@ -27,7 +27,7 @@ def test_a_child_not_ready_leaves_the_drawing_to_the_caller(run_log, tmp_path):
 
 def test_a_log_the_child_cannot_draw_is_the_callers_error(tmp_path):
     empty = tmp_path / "empty.mcap"
-    from tools.mcaplog import McapLog
+    from tools.logs.run_log import McapLog
     log = McapLog(empty)
     log.write("/events", 0.0, {"level": "info", "kind": "x", "text": "no shape here"})
     log.close()

@@ -3,15 +3,25 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from collections.abc import Callable, Collection
+from typing import Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .layout import Field
+
+class Limits(Protocol):
+    """What of a field the check reads (layout.Field has it): its range, choices and keep."""
+    @property
+    def lo(self) -> int: ...
+    @property
+    def hi(self) -> int: ...
+    @property
+    def choices(self) -> Collection[int] | None: ...
+    @property
+    def keep(self) -> int | None: ...
 
 
-def batch_check(f: Field, dtype: np.dtype) -> Callable[[np.ndarray], np.ndarray] | None:
+def batch_check(f: Limits, dtype: np.dtype) -> Callable[[np.ndarray], np.ndarray] | None:
     """`Field.valid` over an array of raw values of `dtype`, or None where every value passes."""
     info = np.iinfo(dtype)
     if f.choices is not None:  # a choice or the keep value, whatever the range says

@@ -12,7 +12,7 @@ import traceback
 # worlds (sim/mujoco/render.py) need EGL, unless the user chose another
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from ..version import version
+from .. import version
 from . import bus, control, demo, experiment, log, sim, steer
 from .errors import EXIT_OK, explain, writable
 

@@ -184,12 +184,22 @@ def module_registers(from_file: dict, settings: list[str], n_modules: int,
     return merged
 
 
+def check_timing(args: argparse.Namespace) -> None:
+    """A ValueError naming the one option of the run's timing that is out of range."""
+    for bad, text in ((not 0 < args.rate < math.inf, f"--rate {args.rate:g}: a positive number "
+                       "of Hz"),
+                      (not args.duration > 0, f"--duration {args.duration:g}: a positive number "
+                       "of seconds ('inf' runs until stopped)"),
+                      (not 0 <= args.ramp < math.inf, f"--ramp {args.ramp:g}: a non-negative "
+                       "number of seconds"),
+                      (args.lost_after is not None and args.lost_after < 1,
+                       f"--lost-after {args.lost_after}: 1 or more cycles")):
+        if bad:
+            raise ValueError(text)
+
+
 def run(args: argparse.Namespace) -> int:
-    if not 0 < args.rate < math.inf or not args.duration > 0 or not 0 <= args.ramp < math.inf \
-            or (args.lost_after is not None and args.lost_after < 1):
-        raise ValueError("--rate must be a positive number of Hz, --duration positive ('inf' "
-                         "runs until stopped), --ramp a non-negative number of seconds, "
-                         "--lost-after at least 1")
+    check_timing(args)
     if not 0 <= args.max_overrun_fraction <= 1:
         raise ValueError("--max-overrun-fraction is a fraction, 0 to 1")
     if args.watchdog_ms is not None and not 0 < args.watchdog_ms < math.inf:
@@ -231,15 +241,23 @@ def run(args: argparse.Namespace) -> int:
     return summary["exit"]
 
 
+def _counts(counts: dict) -> str:
+    """{"busoff": 1, "drop": 3} as "busoff 1, drop 3"."""
+    return ", ".join(f"{k} {v}" for k, v in counts.items())
+
+
 def _print(s: dict, prog: str = "control") -> None:
     if "loop" not in s:  # it never started: the reason is the whole story
         print(f"sea {prog}: {s['reason']}", file=sys.stderr)
         return
     loop = s["loop"]
-    control = max(0.0, s["control_time_s"] - s["ramp_s"])
-    print(f"sea {prog}: {s['reason']} after {control:.2f} s of control "
-          f"({s['simulated_or_run_time_s']:.2f} s with the {s['ramp_s']:g} s ramps in and out, "
-          f"{s['wall_s']:.1f} s wall, {s['mode']}), {s['controller']} on {s['robot']}")
+    control = s["control_time_s"] - s["ramp_s"]
+    when = (f"after {control:.2f} s of control ({s['simulated_or_run_time_s']:.2f} s with the "
+            f"{s['ramp_s']:g} s ramps in and out" if control > 0 else
+            f"during the {s['ramp_s']:g} s ramp in, {s['simulated_or_run_time_s']:.2f} s into "
+            "the run (no control yet")
+    print(f"sea {prog}: {s['reason']} {when}, {s['wall_s']:.1f} s wall, {s['mode']}), "
+          f"{s['controller']} on {s['robot']}")
     if "cycles" in s:
         print("  " + describe(s))
     ex = loop["execution_us_p50"]
@@ -253,7 +271,8 @@ def _print(s: dict, prog: str = "control") -> None:
         print(f"  host limits: {loop['limited']} setpoints clamped, {loop['implausible']} "
               "implausible torques not used")
     if s.get("faults"):
-        print(f"  faults injected: {s['faults']}; frames lost: {s.get('frames_lost', {})}")
+        print(f"  faults injected: {_counts(s['faults'])}; frames lost: "
+              f"{_counts(s.get('frames_lost', {})) or 'none'}")
     if s["log"]:
         print(f"  log: {s['log']}")
 

@@ -62,13 +62,16 @@ def run_goal(args: argparse.Namespace) -> int:
     """`sea demo --goal X,Y`: one goal-directed run (tools/experiments/goal.py) and its picture."""
     from pathlib import Path
 
-    from ..experiments.goal import drive
-    from .log import cmd_render
+    from ..experiments.goal import REACH, drive
+    from .log import render_log
     world = args.world if args.world != "pegs:1" else "pegs:1100"
     log = Path(args.log)
-    result = drive("nine-windows", {}, world, args.goal, args.duration, log)
+    result = drive("nine-windows", {}, world, args.goal, args.duration, log, stop_at_goal=True)
     picture = str(log.with_suffix(".png"))
-    cmd_render(argparse.Namespace(file=str(log), output=picture, view=None, every=5))
+    note = (f"goal reached at {result['time_to_goal_s']:.1f} s of control; stopped there"
+            if result["reached"] else f"goal not reached: closest {result['closest_m']:.2f} m")
+    with contextlib.redirect_stdout(io.StringIO()):  # its own line below
+        render_log(str(log), picture, goal=tuple(result["goal"]), reach=REACH, note=note)
     if args.json:
         print(json.dumps({**result, "picture": picture}))
         return 0 if result["reached"] else 1
@@ -81,13 +84,16 @@ def run_goal(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not args.duration > 0:  # said in demo's own terms before either kind of run starts
+        raise ValueError(f"--duration {args.duration:g}: a positive number of seconds ('inf' "
+                         "runs until stopped)")
     if args.goal is not None:
         return run_goal(args)
     from pathlib import Path
 
     from ..daemon.session import Hooks
     from ..experiments.fig10 import _ended
-    from .log import cmd_render
+    from .log import render_log
     argv = ["--sim", args.world, "--controller", args.controller,
             "--duration", str(args.duration), "--log", args.log, "--ramp", "2"]
     argv += ["--json"] * args.json + ["--quiet"] * args.quiet
@@ -102,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             print("  " + verdict(run_args.summary, args.world))
         picture = args.picture or str(Path(args.log).with_suffix(".png"))
         with contextlib.redirect_stdout(io.StringIO()):  # its own line below, or the JSON's
-            cmd_render(argparse.Namespace(file=args.log, output=picture, view=None, every=5))
+            render_log(args.log, picture)
         if not args.json:
             print(f"  picture: {picture}")
         if args.plot:

@@ -18,17 +18,20 @@ import argparse
 import csv
 import json
 import sys
-from collections import Counter, defaultdict
+from collections import defaultdict
+
+import numpy as np
 
 from sea_modules.busload import frame_bits
-from sim.progress import describe, measure, wave_period
-from sim.robots import ROBOTS
+from sim.progress import period_samples, wave_period
 
-from ..daemon.stats import LoopStats
-from ..scene_render import VIEWS
+from ..logs.reader import check_whole, checked_log, read_messages, read_metadata
+from ..logs.recover import recover
+from ..logs.render import VIEWS
 from .bar import frame_bar, wanted
+from .errors import EXIT_OK, EXIT_USAGE
 from .live import add_options as add_live_options
-from ..mcaplog import checked_log, is_finished, read_messages, read_metadata, recover
+from .log_info import cmd_info, damage_lines, damage_row
 from .log_plot import plot_fields, plot_preset
 
 
@@ -42,6 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     info = cmds.add_parser("info", help="channels, counts, rates, loop statistics, events")
     info.add_argument("file", help=LOG)
     info.add_argument("--json", action="store_true", help="machine-readable output")
+    info.add_argument("--events", action="store_true",
+                      help="every steering command, not their summary")
     info.set_defaults(func=cmd_info)
     plot = cmds.add_parser("plot", help="fields against time, as a PNG")
     plot.add_argument("file", help=LOG)
@@ -105,87 +110,6 @@ def _bitrate(text: str) -> float:
     if not 0 < value < float("inf"):
         raise argparse.ArgumentTypeError(f"{text!r}: a bit rate is a positive number of bit/s")
     return value
-
-
-# ---------------------------------------------------------------------- info
-def summarise(path: str) -> dict:
-    """What `sea log info` shows; its loop statistics are the daemon summary's, from the same
-    records (tools.daemon.loop.LoopStats)."""
-    counts: Counter = Counter()
-    first: dict[str, float] = {}
-    last: dict[str, float] = {}
-    events, loop, world_t, com = [], [], [], []
-    commands = []
-    for topic, t, msg in read_messages(checked_log(path), decode={"/events", "/loop", "/world",
-                                                               "/command"}):
-        counts[topic] += 1
-        if topic == "/command":
-            commands.append({"t": round(t, 4), **msg})
-        first.setdefault(topic, t)
-        last[topic] = t
-        if topic == "/events":
-            events.append({"t": round(t, 4), **msg})
-        elif topic == "/loop":
-            loop.append(msg)
-        elif topic == "/world" and msg.get("phase", "run") == "run":  # control, as the
-            world_t.append(t)  # daemon's summary counts it (not the ramp-out)
-            com.append(msg["com"])
-    start = min(first.values(), default=0.0)
-    end = max(last.values(), default=0.0)
-    duration = end - start
-    stats = {k: (round(v, 1) if isinstance(v, float) else v)
-             for k, v in LoopStats.replay(loop).summary().items()}
-    return {
-        "file": str(path), "finished": is_finished(path), "duration_s": round(duration, 4),
-        "channels": {topic: {"messages": counts[topic],
-                             "rate_hz": round(counts[topic] / duration, 2) if duration > 0 else None}
-                     for topic in sorted(counts)},
-        "loop": stats, "events": events, "commands": commands,
-        "metadata": (meta := read_metadata(path)),
-        "progress": log_progress(world_t, com, meta.get("run", {})),
-    }
-
-
-def log_progress(t: list, com: list, run: dict) -> dict | None:
-    """sim.progress's figures from the logged centre of mass (the daemon's summary computes
-    the same from the simulator's samples), or None without a world or a travelling wave."""
-    period = wave_period(float(run.get("omega", 0.0)))
-    if not com or period is None or run.get("robot") not in ROBOTS:
-        return None
-    return measure(t, com, period, start=float(run.get("ramp", 0.0)),
-                   body_length=ROBOTS[run["robot"]].body_length).as_dict()
-
-
-def cmd_info(args) -> int:
-    s = summarise(args.file)
-    if args.json:
-        print(json.dumps(s, indent=2))
-        return 0
-    state = "finished" if s["finished"] else "UNFINISHED (read up to its last complete chunk)"
-    print(f"{s['file']}: {state}, {s['duration_s']:.2f} s")
-    run = s["metadata"].get("run", {})
-    if run:
-        print(f"  run: {run.get('controller')} on {run.get('robot')} via {run.get('bus')}, "
-              f"{s['metadata'].get('clock', {}).get('mode', run.get('mode'))} at "
-              f"{run.get('rate')} Hz, version {run.get('version')}")
-    for topic, c in s["channels"].items():
-        print(f"  {topic:10s} {c['messages']:8d} messages  {c['rate_hz'] or 0:8.1f} Hz")
-    lp = s["loop"]
-    if lp["cycles"]:
-        print(f"  loop: {lp['cycles']} cycles, execution p50/p99 {lp['execution_us_p50']}/"
-              f"{lp['execution_us_p99']} us, lateness p50/p99 {lp['lateness_us_p50']}/"
-              f"{lp['lateness_us_p99']} us, overruns {lp['overruns']}, missing feedback "
-              f"{lp['missing_feedback']}")
-    if s["progress"]:
-        print("  " + describe(s["progress"]))
-    for e in s["events"]:
-        print(f"  {e['t']:9.3f} s  {e['level']:7s} {e['kind']}: {e['text']}")
-    for c in s["commands"]:
-        said = " ".join(f"{k}={v}" for k, v in (c["params"] or {}).items()) \
-            if isinstance(c["params"], dict) else repr(c["params"])
-        print(f"  {c['t']:9.3f} s  command {'taken  ' if c['accepted'] else 'REFUSED'} {said}"
-              + (f": {c['reason']}" if c["reason"] else ""))
-    return 0
 
 
 def cmd_plot(args) -> int:
@@ -264,36 +188,77 @@ def cmd_busload(args) -> int:
 
 
 def cmd_recover(args) -> int:
+    """Exit 2 when damage was dropped (what of it, on stderr); the good chunks are written."""
     checked_log(args.file)
-    n = recover(args.file, args.output)
-    print(f"sea log: recovered {n} messages into {args.output}")
-    return 0
+    done = recover(args.file, args.output)
+    print(f"sea log recover: recovered {done.messages} messages into {args.output}")
+    if not done.damage:
+        return EXIT_OK
+    start_ns = int(read_metadata(args.output).get("time", {}).get("start_ns", 0))
+    s = {"file": args.file, "damage": [damage_row(d, start_ns) for d in done.damage],
+         "messages_lost": None}
+    print("\n".join(line.replace("  DAMAGED:", "sea log recover: dropped, damaged:", 1)
+                    for line in damage_lines(s)[:-1]), file=sys.stderr)
+    print("sea log recover: every good chunk after the damage was kept", file=sys.stderr)
+    return EXIT_USAGE
 
 
 def cmd_render(args) -> int:
     """The run from its /scene, seen from above (planar worlds) or in perspective (3-D)."""
-    from .. import scene_render
-    path = checked_log(args.file)
-    updates = [(t, m) for _, t, m in read_messages(path, {"/scene"})]
+    render_log(args.file, args.output, args.view, args.every)
+    return 0
+
+
+def render_log(file: str, output: str, view: str | None = None, every: int = 5,
+               goal: tuple[float, float] | None = None, reach: float = 0.0,
+               note: str = "") -> None:
+    """`sea log render`: the /scene with the overlay (tools.logs.render.Overlay) built from
+    the log's /world samples and the run's metadata, and a goal where one is given."""
+    from ..logs import render as scene_render
+    path = checked_log(file)
+    updates, world = [], []
+    for topic, t, m in read_messages(path, {"/scene", "/world"}):
+        if topic == "/scene":
+            updates.append((t, m))
+        elif m.get("phase", "run") == "run":
+            world.append((t, m))
     if not updates:
-        raise ValueError(f"{args.file}: no /scene messages (a log of a simulated world has "
-                         "them since version 0.17; a robot's log has no world to draw)")
+        raise ValueError(f"{file}: no /scene messages: only a run in one of the embedded "
+                         "simulator's worlds (sea control --sim pegs:1, free, rocks:1, ...; "
+                         "not ideal) logs its world; a run over a bus (real modules, a hub, a "
+                         "stream) has none to draw, and `sea sim --record FILE.gif` draws it "
+                         "on the simulator's side")
     meta = read_metadata(path)
+    run = meta.get("run", {})
     planar = meta.get("scene", {}).get("planar") == "true"
-    view = args.view or ("top" if planar else "3d")
+    view = view or ("top" if planar else "3d")
+    com, at = _com_samples(world, run)
+    overlay = scene_render.Overlay(start=np.array(world[0][1]["modules"]) if world else None,
+                                   com_samples=com, com_times=at, goal=goal, goal_reach=reach,
+                                   note=note)
     shots = scene_render.shots(updates)
-    title = f"{meta['run']['controller']}, " if meta.get("run", {}).get("controller") else ""
-    if not args.output.endswith(".gif"):
-        scene_render.strip(args.output, shots, view, title)
-        print(f"sea log render: wrote {args.output}", flush=True)
-        return 0
-    shots = shots[::args.every]
-    print(f"sea log render: writing {args.output}, {len(shots)} frames (Ctrl-C stops it; the "
+    title = f"{run['controller']}, " if run.get("controller") else ""
+    if not output.endswith(".gif"):
+        scene_render.strip(output, shots, view, title, overlay=overlay)
+        print(f"sea log render: wrote {output}", flush=True)
+        return
+    shots = shots[::every]
+    print(f"sea log render: writing {output}, {len(shots)} frames (Ctrl-C stops it; the "
           "file is then incomplete)", file=sys.stderr, flush=True)
     with frame_bar(len(shots), wanted()) as advance:
-        scene_render.animate(args.output, shots, view, title, progress=advance)
-    print(f"sea log render: wrote {args.output} ({len(shots)} frames)", flush=True)
-    return 0
+        scene_render.animate(output, shots, view, title, progress=advance, overlay=overlay)
+    print(f"sea log render: wrote {output} ({len(shots)} frames)", flush=True)
+
+
+def _com_samples(world: list, run: dict):
+    """The centre of mass at the ramp's end and once a wave period after (sim.progress's
+    samples), and their times; (None, None) without a travelling wave."""
+    period = wave_period(float(run.get("omega", 0.0)))
+    if period is None or len(world) < 2:
+        return None, None
+    t, start = [w[0] for w in world], float(run.get("ramp", 0.0))
+    samples = period_samples(t, [w[1]["com"] for w in world], period, start)
+    return samples, start + period * np.arange(len(samples))
 
 
 def cmd_serve(args) -> int:
@@ -302,12 +267,13 @@ def cmd_serve(args) -> int:
     import signal
     import threading
 
-    from ..logfile import deep_link, live_url
-    from ..replay import Replay
+    from ..logs.live_view import deep_link, live_url
+    from ..logs.replay import Replay
     from .live import address
     path = checked_log(args.file)
     if not args.speed > 0:
         raise ValueError(f"--speed must be positive, got {args.speed:g}")
+    check_whole(path)  # a damaged log: said now, not halfway through the replay
     host, port = address(args)
     replay = Replay(path, host, port)
     url = live_url(host, replay.port)

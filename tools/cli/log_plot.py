@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..mcaplog import checked_log, read_messages
+from ..logs.reader import checked_log, read_messages
 
 
 def fields_series(path: str, topic: str, fields: list[str]

@@ -19,9 +19,9 @@ from sim.robots import ROBOTS
 from sim.server import MODES, SimulatedModules
 
 from ..daemon.embedded import standing_pose
-from ..logfile import live_banner
-from ..mcaplog import McapLog
-from ..worldfeed import SimFeed
+from ..logs.live_view import live_banner
+from ..logs.run_log import McapLog
+from ..logs.world_feed import SimFeed
 from . import live
 from .pictures import write_pictures
 
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _live_feed(args: argparse.Namespace, sim: SimulatedModules):
     """With --live: the simulated world and its modules' sensing, served as a run's log is
-    (tools.worldfeed), or None."""
+    (tools.logs.world_feed), or None."""
     where = live.address(args)
     if where is None:
         return None

@@ -1,5 +1,5 @@
 """`sea steer`: steer a running daemon's gait through its command channel (`sea control
---command-socket`), as a planner would (tools/steer.py is the same in Python).
+--command-socket`), as a planner would (tools/daemon/steer_client.py is the same in Python).
 
     sea steer kappa=0.3 omega=0.8            # new targets: taken whole, or refused whole
     sea steer --get                          # the parameters, their targets and limits
@@ -13,7 +13,7 @@ import argparse
 import json
 
 from ..daemon.commands import default_socket_path
-from ..steer import SteerClient, SteerRefused
+from ..daemon.steer_client import SteerClient, SteerRefused
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="targets, e.g. kappa=0.3 omega=-1")
     p.add_argument("--socket", default=default_socket_path(),
                    help=f"the daemon's command socket ({default_socket_path()})")
-    p.add_argument("--get", action="store_true", help="print the parameters now")
+    p.add_argument("--get", action="store_true",
+                   help="print the parameters now: values, targets and limits")
     p.add_argument("--watch", action="store_true", help="print them every --every s")
     p.add_argument("--every", type=float, default=0.2, help="seconds between --watch lines")
     p.add_argument("--json", action="store_true", help="print the daemon's replies as JSON")
@@ -48,6 +49,18 @@ def _line(state: dict) -> str:
     return f"t={state['t']:.2f} s  {values}"
 
 
+def _table(state: dict) -> str:
+    """--get: each parameter's value now, its target, and its limits (range, slew rate)."""
+    lines = [f"t={state['t']:.2f} s", f"  {'parameter':10s} {'value':>9s} {'target':>9s}   "
+             "range, slew rate"]
+    for k, v in sorted(state["values"].items()):
+        lim = state.get("limits", {}).get(k, {})
+        limits = (f"{lim['low']:g} to {lim['high']:g}, {lim['rate']:g} /s"
+                  if {"low", "high", "rate"} <= set(lim) else "")
+        lines.append(f"  {k:10s} {v:9.4g} {state['targets'][k]:9.4g}   {limits}")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     if not (args.params or args.get or args.watch):
         raise ValueError("give NAME=VALUE targets, --get or --watch")
@@ -65,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
                   " ".join(f"{k}={v:g}" for k, v in reply["targets"].items()))
         if args.get:
             state = client.get()
-            print(json.dumps(state) if args.json else _line(state))
+            print(json.dumps(state) if args.json else _table(state))
         if args.watch:
             try:
                 for state in client.watch(args.every):

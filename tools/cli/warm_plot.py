@@ -1,7 +1,7 @@
 """`sea demo`'s picture, drawn by a child process that makes itself ready while the run goes.
 
 Importing matplotlib and this package takes about a second of CPU, a fifth of the demo's whole
-command. The child does it at the start, in the cores' idle time (tools.background.to_background:
+command. The child does it at the start, in the cores' idle time (tools.logs.background.to_background:
 a lockstep run keeps both cores busy, and the child must not take turns with the run's physics
 thread). It then says "ready", waits for the log's path and the picture's on stdin, draws the
 plot with `plot_preset`, and answers "ok".
@@ -66,7 +66,7 @@ class WarmPlot:
 
 
 def main() -> int:
-    from ..background import to_background
+    from ..logs.background import to_background
     to_background()
     try:
         from .log_plot import _matplotlib, plot_preset

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import can
 
-from ..mcaplog import McapLog
+from ..logs.run_log import McapLog
 
 
 class CanCapture(can.Listener):

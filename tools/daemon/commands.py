@@ -32,7 +32,7 @@ import threading
 import time
 from pathlib import Path
 
-from tools.unix_path import bind, connect
+from tools.daemon.unix_path import bind, connect
 
 MAX_REQUEST = 64 * 1024  # bytes of one request line
 SYNC_WAIT = 60.0  # s a synchronised run waits at a tick for its planner

@@ -50,6 +50,8 @@ TRIPPED = int(Status.FAULT | Status.ESTOP | Status.WATCHDOG)
 ENABLED = int(Status.ENABLED)
 
 Sink = Callable[[str, float, dict], None]  # (topic, time in s, message)
+# the events that end a run, one of them last in every finished log (`sea log info`, the soak)
+ENDINGS = ("stop", "tripped", "lost", "controller", "error")
 
 
 @dataclass(frozen=True)

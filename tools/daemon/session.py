@@ -25,16 +25,17 @@ from sea_modules.driver import ConfigError, DiscoveryError, DriverError, StateEr
 from sea_modules.protocol import ConfigStatus, State
 from sim.progress import wave_period
 
-from ..logfile import live_banner
-from ..mcaplog import McapLog
-from ..version import version
-from ..worldfeed import WORLD_RATE, world_message
+from ..logs.live_view import live_banner
+from ..logs.run_log import McapLog
+from .. import version
+from ..logs.world_feed import WORLD_RATE, world_message
 from .capture import CanCapture
 from .commands import CommandServer
 from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
 from .notify import Notifier
 from .progress import Ticker
+from .viewer_steering import SteerFromViewer
 
 
 def default_watchdog_ms(rate: float) -> float:
@@ -147,7 +148,8 @@ def _open_log(s: Session, backend, hooks: Hooks) -> McapLog | None:
     if not (s.log or s.live):
         return None
     log = McapLog(s.log, metadata=_metadata(s, backend, hooks.metadata), live=s.live,
-                  can_frames=s.can_frames and s.can_log, command_socket=s.command_socket,
+                  can_frames=s.can_frames and s.can_log,
+                  publish_listener=SteerFromViewer(s.command_socket) if s.command_socket else None,
                   background=s.mode == "lockstep")
     if log.live_port is not None:
         print(f"sea: {live_banner(s.live[0], log.live_port)}", file=sys.stderr, flush=True)

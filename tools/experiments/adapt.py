@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .fig10 import RAMP, SEED, TRIAL_TIME as TIME, _ended, load_offsets, trial_metrics
-from .runner import Trial
+from .trial import Trial
 from .session import daemon_run
 from .stats import mean_sd, paired_permutation
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from controller.registry import build
 
-from .runner import Trial
+from .trial import Trial
 from .session import daemon_run, shape_series
 
 CONTROLLERS = ("single-amplitude", "three-windows", "six-windows", "nine-windows", "cpg-force")

@@ -37,11 +37,11 @@ import numpy as np
 from sea_modules.protocol.registers import register
 from sim.pegs import ENTRY_X, front_half_outside
 
-from ..mcaplog import read_messages
+from ..logs.reader import read_messages
 from . import physics
 from .calibrate import load_offsets
 from .constants import constants_of, controllers_of
-from .runner import Trial
+from .trial import Trial
 from .session import daemon_run
 from .stats import mean_sd, median, paired_permutation
 
@@ -288,12 +288,22 @@ def markdown(doc: dict) -> str:
 
 COLOURS = {"through": "tab:green", "timed out": "black", "stalled": "tab:orange",
            "backed out": "tab:red"}
+MEAN = "tab:brown"  # the controller's mean and sd: a colour no outcome has
 
 
 def plot(path: Path, table: dict) -> None:
-    """Fig. 10's layout, a bar per trial and a red bar at the mean with the sd: progress per
-    cycle, and section VI's cycles per metre, trials coloured by how they ended; below them
-    the stalls and the thrashing, per trial."""
+    """Fig. 10's figure (`figure`), as a PNG."""
+    fig = figure(table)
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+    plt.close(fig)
+
+
+def figure(table: dict):
+    """Fig. 10's layout, a bar per trial and, wider behind them, a bar at the mean with the
+    sd (its own colour and legend entry): progress per cycle, and section VI's cycles per
+    metre, trials coloured by how they ended; below them the stalls and the thrashing, per
+    trial."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -303,14 +313,16 @@ def plot(path: Path, table: dict) -> None:
     for i, row in enumerate(table.values()):
         for x, o, cpm in zip(row["progress_per_cycle"], row["trial_outcomes"],
                              row["cycles_per_m"]):
-            top.hlines(100 * x, i - 0.25, i + 0.25, color=COLOURS[o], lw=1.5)
+            top.hlines(100 * x, i - 0.25, i + 0.25, color=COLOURS[o], lw=1.5, zorder=3)
             if cpm > cap:
                 bottom.plot(i, cap, marker="^", color=COLOURS[o])
             else:
                 bottom.hlines(cpm, i - 0.25, i + 0.25, color=COLOURS[o], lw=1.5)
-        top.hlines(100 * row["progress_per_cycle_mean"], i - 0.35, i + 0.35, color="red", lw=3)
+        top.hlines(100 * row["progress_per_cycle_mean"], i - 0.4, i + 0.4, color=MEAN, lw=5,
+                   alpha=0.6, zorder=2)
         top.errorbar(i, 100 * row["progress_per_cycle_mean"],
-                     yerr=100 * row["progress_per_cycle_sd"], color="red", capsize=6, lw=1)
+                     yerr=100 * row["progress_per_cycle_sd"], color=MEAN, capsize=6, lw=1,
+                     zorder=2)
         if row["drift_per_cycle_m"] is not None:
             top.plot(i, 100 * row["drift_per_cycle_m"], marker="x", color="tab:blue")
     top.axhline(0, color="grey", lw=0.8)
@@ -331,12 +343,12 @@ def plot(path: Path, table: dict) -> None:
     torque.set_ylabel("peak joint torque, N m (-)")
     torque.set_ylim(0, 1.05 * register("torque_limit").default)
     thrash.set_xticks(range(len(table)), [c.replace("-", "\n") for c in table], fontsize=9)
-    handles = [Line2D([], [], color=v, lw=2, label=k) for k, v in COLOURS.items()]
+    handles = [Line2D([], [], color=v, lw=2, label=f"trial: {k}") for k, v in COLOURS.items()]
+    handles.append(Line2D([], [], color=MEAN, lw=5, alpha=0.6, label="mean, sd"))
     handles.append(Line2D([], [], color="tab:blue", marker="x", lw=0, label="drift, free floor"))
-    top.legend(handles=handles, fontsize=8, ncol=5, loc="lower center", bbox_to_anchor=(0.5, 1.0),
+    top.legend(handles=handles, fontsize=8, ncol=3, loc="lower center", bbox_to_anchor=(0.5, 1.0),
                frameon=False)
     for ax in (top, bottom, thrash):
         ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig

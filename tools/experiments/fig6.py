@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .runner import Trial
+from .trial import Trial
 from .session import shape_series
 from .world3d import run_3d
 

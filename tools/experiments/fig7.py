@@ -23,7 +23,7 @@ import numpy as np
 
 from . import heading
 from .constants import constants_of, controllers_of
-from .runner import Trial
+from .trial import Trial
 from .stats import mean_sd, median, paired_permutation
 from .world3d import run_3d
 

@@ -3,7 +3,7 @@ channel (issue 18: shape as the middle layer).
 
 Each trial is a daemon run (`run_session`, the embedded planar simulator in lockstep) with a
 command socket synchronised every PLAN_EVERY s (`--command-sync`), and a planner in the same
-process that steps it through `tools.steer.SteerClient`, as a planner on the robot's computer
+process that steps it through `tools.daemon.steer_client.SteerClient`, as a planner on the robot's computer
 would. The planner is pure pursuit on the heading through kappa: the body's heading is its
 modules' principal axis, pointing to the head (the pose the run reports, the simulator's truth
 standing in for localisation); the bearing error alpha to the goal gives
@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import physics
-from .runner import Trial
+from .trial import Trial
 
 CONDITIONS = {"open-loop-heading": ("nine-windows", {}, False),
               "steered-open-loop": ("nine-windows", {"compliant": []}, True),
@@ -92,26 +92,38 @@ def run(trial: Trial) -> dict:
 
 
 def drive(name: str, constants: dict, world: str, offset: tuple[float, float], duration: float,
-          log: Path, steered: bool = True, world_options: dict | None = None) -> dict:
+          log: Path, steered: bool = True, world_options: dict | None = None,
+          stop_at_goal: bool = False) -> dict:
     """One run of controller `name` on `world` with the planner steering it (or not) to the
-    goal at `offset` (m) from the starting centre of mass; its figures."""
+    goal at `offset` (m) from the starting centre of mass; its figures. `stop_at_goal`: the run
+    makes its safe stop once there (`sea demo --goal`), instead of going on to `duration`."""
     from controller.registry import build
     from tools.daemon.embedded import Embedded
     from tools.daemon.session import Session, run_session
-    from tools.steer import SteerClient
+    from tools.daemon.steer_client import SteerClient
 
     sock = log.with_suffix(".sock")
     session = Session(build(name, constants), sim=Embedded(world, options=world_options or {}),
                       duration=duration,
                       log=str(log), command_socket=str(sock), command_sync=PLAN_EVERY)
     summary: dict = {}
-    runner = threading.Thread(target=lambda: summary.update(run_session(session)))
+    failed: list[BaseException] = []
+    stop = threading.Event()
+
+    def run() -> None:
+        try:
+            summary.update(run_session(session, stop))
+        except BaseException as exc:  # raised here below, with its own message
+            failed.append(exc)
+    runner = threading.Thread(target=run)
     runner.start()
     track, reached_at, goal = [], None, None
     try:
         end = time.time() + 60
         while not sock.exists() and time.time() < end and runner.is_alive():
             time.sleep(0.01)
+        if not runner.is_alive():  # it failed before it listened: its error, below
+            return _failed(failed, summary)
         with SteerClient(str(sock), timeout=120) as planner:
             state = planner.step()
             while state.get("ok"):
@@ -121,12 +133,14 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
                 track.append((state["t"], com[0], com[1]))
                 if reached_at is None and math.dist(com[:2], goal) < REACH:
                     reached_at = state["t"]
+                    if stop_at_goal:
+                        stop.set()
                 kappa = pursue(com, modules, goal)[0] if steered and reached_at is None else 0.0
                 state = planner.step(kappa=kappa) if steered else planner.step()
     finally:
         runner.join(300)
-    if summary.get("exit") != 0:
-        raise RuntimeError(f"the run failed: {summary.get('reason')}")
+    if failed or summary.get("exit") != 0:
+        return _failed(failed, summary)
     xy = np.array([(x, y) for _, x, y in track])
     ts = np.array([t for t, _, _ in track])
     upto = xy if reached_at is None else xy[ts <= reached_at + 1e-9]
@@ -138,6 +152,13 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
                                if reached_at is not None else None),
             "closest_m": float(min(math.dist(c, goal) for c in xy)),
             "final_distance_m": float(math.dist(xy[-1], goal)), "log": str(log)}
+
+
+def _failed(failed: list[BaseException], summary: dict):
+    """Raise what stopped the run: its exception, or the daemon's reason."""
+    if failed:
+        raise failed[0]
+    raise RuntimeError(f"the run failed: {summary.get('reason', 'it never started')}")
 
 
 def report(trials: list[Trial], results: list[dict], opts) -> dict:

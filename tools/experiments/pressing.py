@@ -25,7 +25,7 @@ import numpy as np
 from controller.registry import build
 
 from .body import crest_push, link_of_arc
-from .runner import Trial
+from .trial import Trial
 from .session import daemon_run, shape_series
 
 SETTLE = 2.0  # s from the daemon's start to the experiment's t = 0

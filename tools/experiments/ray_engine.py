@@ -33,7 +33,7 @@ import sys
 import tempfile
 from collections.abc import Callable, Sequence
 
-from .runner import Outcome, Trial, run_timed
+from .trial import Outcome, Trial, run_timed
 
 LOOPBACK = "127.0.0.1"
 # --kill-child: should unshare itself be killed, its child (the namespace's init) goes too

@@ -10,7 +10,7 @@ import numpy as np
 from controller.registry import build
 from tools.daemon.embedded import Embedded
 from tools.daemon.session import Hooks, Session, run_session
-from tools.mcaplog import read_messages
+from tools.logs.reader import read_messages
 
 
 def daemon_run(controller: str, constants: dict, world: str, duration: float, log: Path, *,

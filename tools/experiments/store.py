@@ -24,7 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..version import version
+from .. import version
 
 FIXED = ("key", "engine", "version", "wall_s", "error")
 

@@ -33,36 +33,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.registry import describe
-from sim.pegs import PEG_FRICTION, PEG_RADIUS, SPACING
+from sim.pegs import PEG_RADIUS, SPACING
 from sim.planar.world import GROUND_FRICTION
 
 from . import physics
 from .calibrate import load_offsets
 from .fig10 import CONTROLLERS, RAMP, _ended, trial_metrics
-from .runner import Trial
+from .trial import Trial
 from .session import daemon_run
-from .store import ResultStore
+from .sweep_store import AXES, METRICS, PARAMS, results  # noqa: F401 (the sweep's store)
 
 
-@dataclass(frozen=True)
-class Axis:
-    name: str
-    about: str
-    default: float
-    low: float  # values must lie in (low, high]
-    high: float
-
-
-AXES = {a.name: a for a in (
-    Axis("spacing", "random board's mean peg spacing, m", SPACING, 0.088, 2.0),
-    Axis("peg_radius", "peg radius, m", PEG_RADIUS, 0.0, 0.1),
-    Axis("peg_friction", "sleeve-to-peg Coulomb friction", PEG_FRICTION, -1e-12, 2.0),
-    Axis("ground_friction", "ground Coulomb friction", GROUND_FRICTION, 0.0, 2.0),
-)}
-METRICS = ("outcome", "end", "exit", "time_s", "cycles", "progress_m", "progress_per_cycle_m",
-           "distance_m", "cycles_per_m", "path_length_m", "stalled_fraction", "stalled",
-           "peak_torque_nm", "time_at_torque_limit")
-PARAMS = ("controller", "seed", "time", *AXES, "constants", "physics", "contact_time")
 TIME = 30.0
 SEED = 3000
 
@@ -154,11 +135,6 @@ def load_grid(path: str | None, opts) -> Grid:
         physics.checked_contact_time(grid.physics, float(grid.contact_time))
     grid.check()
     return grid
-
-
-def results(folder: str | Path) -> ResultStore:
-    """The results store of a sweep (or a tuning run) in `folder`."""
-    return ResultStore(Path(folder) / "results.csv", PARAMS, METRICS)
 
 
 def grid_toml(grid: Grid) -> str:

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .stats import paired_permutation
-from .sweep import AXES, results
+from .sweep_store import AXES, results
 
 REFERENCE = "serpenoid"
 ALPHA = 0.05

@@ -38,7 +38,7 @@ from controller.registry import describe
 
 from .calibrate import load_offsets
 from .fig10 import REFERENCE
-from .runner import Trial
+from .trial import Trial
 from .stats import mean_sd, paired_permutation
 from .sweep import AXES, TIME, trial_key
 

@@ -3,7 +3,7 @@ following the robot's body frame, plots of sigma_d, F_sigma and the joints' torq
 per index), the loop's lateness and skipped periods, and the Log panel on `/log`. Built with
 foxglove-sdk's layout types, so it stays in the format Foxglove imports.
 
-    python -m tools.layout > docs/foxglove-layout.json
+    python -m tools.logs.foxglove_layout > docs/foxglove-layout.json
 """
 
 from __future__ import annotations

@@ -1,19 +1,19 @@
 """One run's log being written, and its live view: foxglove-sdk (MCAP writing, Foxglove's
-well-known schemas and its WebSocket server, in Rust). `tools.logwriter` runs it in a process of
-its own; `tools.mcaplog.McapLog` is what the daemon writes to.
+well-known schemas and its WebSocket server, in Rust). `tools.logs.writer_process` runs it in a process of
+its own; `tools.logs.run_log.McapLog` is what the daemon writes to.
 
 Channels (docs/daemon.md, "Logs"):
 - ours, JSON with a JSON schema (Foxglove plots them by message path): `/joints`, `/shape`,
   `/mode`, `/loop`, `/events`, `/can`, `/world` (SCHEMAS);
 - Foxglove's, protobuf, which its panels know by their exact names: `/scene`
   (`foxglove.SceneUpdate`), `/tf` (`foxglove.FrameTransforms`) and `/com`
-  (`foxglove.PoseInFrame`), built from `/world` and the latest `/joints` (tools/scene.py);
+  (`foxglove.PoseInFrame`), built from `/world` and the latest `/joints` (tools/logs/scene.py);
   `/log` (`foxglove.Log`): `/events` again, with its levels, for the Log panel.
 
 Time: log time is the run's clock (s since the loop started: wall time in a realtime run,
 simulated time in lockstep) plus `start_ns`, the wall clock when it started (the "time"
 metadata record), so a viewer shows the date of the run and a realtime run's stamps are wall
-clock. `tools.mcaplog.read_messages` gives back the run's clock.
+clock. `tools.logs.reader.read_messages` gives back the run's clock.
 
 Kills: zstd chunks of CHUNK bytes, each written straight to the file (unbuffered) as it
 completes, so a killed writer loses at most the chunk being filled: `sea log recover` rebuilds
@@ -23,7 +23,6 @@ a finished file from the rest.
 from __future__ import annotations
 
 import datetime
-import errno
 import json
 import time
 from pathlib import Path
@@ -34,12 +33,12 @@ from foxglove.channels import (FrameTransformsChannel, LogChannel, PoseInFrameCh
                                SceneUpdateChannel)
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import Log, LogLevel
-from foxglove.websocket import Capability, ServerListener
+from foxglove.websocket import ServerListener
 
+from .live_view import LIVE_NAME, start_live
 from .scene import SceneMessages, stamp_of
 
 CHUNK = 128 * 1024  # uncompressed bytes a chunk holds: about 0.1 s of a 500 Hz run's log
-LIVE_NAME = "shape-compliance"
 
 _ARRAY = {"type": "array", "items": {"type": "number"}}
 _NAMES = {"type": "array", "items": {"type": "string"}}
@@ -125,70 +124,6 @@ def frame_message(arbitration_id: int, data: bytes) -> dict:
     return out
 
 
-STEER_TOPIC = "/steer"  # a viewer publishes {"kappa": 0.3, ...} here to steer (JSON)
-
-
-class SteerFromViewer(ServerListener):
-    """foxglove-sdk's server listener: a Foxglove panel (Publish, or a script) that publishes
-    JSON on STEER_TOPIC steers the daemon, through its command socket like any client; the
-    outcome, taken or refused, is on `/command`."""
-
-    def __init__(self, socket_path: str):
-        self.socket_path = socket_path
-        self._topics: dict[tuple[int, int], str] = {}
-
-    def on_client_advertise(self, client, channel) -> None:
-        self._topics[(client.id, channel.id)] = channel.topic
-
-    def on_client_unadvertise(self, client, client_channel_id: int) -> None:
-        self._topics.pop((client.id, client_channel_id), None)
-
-    def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
-        if self._topics.get((client.id, client_channel_id)) != STEER_TOPIC:
-            return
-        from .steer import SteerClient
-        try:
-            params = json.loads(data)
-            with SteerClient(self.socket_path) as steer:
-                steer.request({"op": "set", "params": params})  # refusals go to /command
-        except (ValueError, OSError):
-            pass  # not JSON, or the daemon has gone: nothing to steer
-
-
-def start_live(name: str, host: str, port: int, context: foxglove.Context,
-               command_socket: str | None = None, listener=None):
-    """foxglove-sdk's WebSocket server for `context` (taking steering on STEER_TOPIC when the
-    daemon has a command socket; or with a `listener` of its own); an OSError (EADDRINUSE for
-    a port that is taken) where it cannot listen."""
-    options = {}
-    if command_socket is not None:
-        options = {"capabilities": [Capability.ClientPublish], "supported_encodings": ["json"]}
-        listener = SteerFromViewer(command_socket)
-    try:
-        return foxglove.start_server(name=name, host=host, port=port, context=context,
-                                     server_listener=listener, **options)
-    except Exception as exc:  # foxglove's own error type, with the OS's text in it
-        text = str(exc)
-        code = errno.EADDRINUSE if "in use" in text else errno.EADDRNOTAVAIL
-        raise OSError(code, f"cannot serve the live view on {live_url(host, port)} ({text}; "
-                            "a port of 0 takes any free one)") from exc
-
-
-def live_url(host: str, port: int) -> str:
-    return f"ws://{f'[{host}]' if ':' in host else host}:{port}"
-
-
-def deep_link(url: str) -> str:
-    """Foxglove's link that opens a live connection in its app (its "shareable links")."""
-    return f"https://app.foxglove.dev/~/view?ds=foxglove-websocket&ds.url={url}&openIn=desktop"
-
-
-def live_banner(host: str, port: int) -> str:
-    """What a command prints when its live view listens: the address and the link."""
-    url = live_url(host, port)
-    return f"live view on {url}; open in Foxglove: {deep_link(url)}"
-
-
 def time_metadata(start_ns: int) -> dict[str, str]:
     utc = datetime.datetime.fromtimestamp(start_ns / 1e9, datetime.timezone.utc)
     return {"start_ns": str(start_ns), "start_utc": utc.isoformat(timespec="milliseconds"),
@@ -199,18 +134,20 @@ class LogFile:
     """The run's channels in a foxglove-sdk context, with an MCAP file (`path`) and a live
     WebSocket server (`live`: (host, port); port 0 takes a free one) as its sinks: either or
     both. `can_frames`: each raw frame also as a `/can/frame` message, decoded;
-    `command_socket`: the live view's clients may steer through it (STEER_TOPIC)."""
+    `publish_listener`: what the live view's clients publish (JSON) goes to it (the daemon's
+    steering)."""
 
     def __init__(self, path: str | Path | None, metadata: dict[str, dict[str, str]] | None = None,
                  live: tuple[str, int] | None = None, can_frames: bool = False,
-                 command_socket: str | None = None):
+                 publish_listener: ServerListener | None = None):
         if path is None and live is None:
             raise ValueError("a log needs a file, a live view, or both")
         self.path = Path(path) if path is not None else None
         self.context = foxglove.Context()
         self._file = self._writer = self.server = None
         if live is not None:  # first: a port that is taken leaves no file behind
-            self.server = start_live(LIVE_NAME, *live, self.context, command_socket)
+            self.server = start_live(LIVE_NAME, *live, self.context, publish_listener,
+                                     client_publish=publish_listener is not None)
         if self.path is not None:
             try:
                 self._file = open(self.path, "wb", buffering=0)  # each chunk on disk when done

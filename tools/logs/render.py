@@ -1,10 +1,12 @@
 """Pictures of a run from its log's `/scene` (`foxglove.SceneUpdate`, read back as dicts by
-`tools.mcaplog.read_messages`): what Foxglove's 3-D panel shows, drawn with matplotlib for a
+`tools.logs.reader.read_messages`): what Foxglove's 3-D panel shows, drawn with matplotlib for a
 machine without Foxglove. One renderer for every world: the planar ones seen from above, the
 3-D ones in perspective, from the same primitives (cubes, cylinders, spheres, lines).
 
 The scene is rebuilt as Foxglove does: each update replaces the entities it names (by id), so
-the pegs and rocks sent once a second stay between their repeats.
+the pegs and rocks sent once a second stay between their repeats. Over it (`Overlay`): the head
+(module 1) marked in every panel, the start pose, the centre of mass once a wave period (the
+points sim.progress measures between), and a goal with its reach where there is one.
 """
 
 from __future__ import annotations
@@ -22,6 +24,20 @@ VIEWS = ("top", "3d")
 class Shot:
     time: float
     entities: dict  # id: the entity's dict, as of this moment
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """What a picture shows beside the scene: all optional; points in the world frame, m."""
+    start: np.ndarray | None = None  # (N, 2 or 3) module centres at the start, head first
+    com_samples: np.ndarray | None = None  # (K, 2) the centre of mass once a wave period
+    com_times: np.ndarray | None = None  # (K,) s: when; a moment shows those up to it
+    goal: tuple[float, float] | None = None
+    goal_reach: float = 0.0  # m: the goal counts as reached within it
+    note: str = ""  # a line under the first panel's title, e.g. "reached at 13.5 s"
+
+
+HEAD = "module 1"  # the scene's name for the head module (sim's module 0: head first)
 
 
 def shots(updates: Iterable[tuple[float, dict]]) -> list[Shot]:
@@ -173,6 +189,46 @@ def draw_3d(ax, shot: Shot, box: tuple[np.ndarray, np.ndarray] | None = None) ->
     ax.set_zlabel("z (m)")
 
 
+def _head(shot: Shot) -> np.ndarray | None:
+    """The head module's centre, from its first solid."""
+    e = shot.entities.get(HEAD, {})
+    for kind in ("cylinders", "cubes", "spheres"):
+        for prim in e.get(kind, []):
+            return _vec(prim.get("pose", {}).get("position", {}))
+    return None
+
+
+def draw_overlay(ax, view: str, shot: Shot, overlay: Overlay, legend: bool) -> None:
+    """The head, the start pose, the centre of mass's period samples and the goal."""
+    def xyz(p: np.ndarray) -> list:
+        p = np.atleast_2d(p)
+        cols = [p[:, 0], p[:, 1]]
+        return cols if view == "top" else cols + [p[:, 2] if p.shape[1] > 2 else
+                                                   np.zeros(len(p))]
+    if overlay.start is not None and len(overlay.start):
+        ax.plot(*xyz(overlay.start), color="0.45", lw=1, ls="--", label="start pose")
+        ax.plot(*xyz(overlay.start[:1]), "o", mfc="none", mec="0.45", ms=6)
+    com = overlay.com_samples
+    if com is not None and overlay.com_times is not None:
+        com = com[np.asarray(overlay.com_times) <= shot.time + 1e-9]
+    if com is not None and len(com):
+        ax.plot(*xyz(com), "-o", color="tab:blue", ms=3, lw=0.8,
+                label="centre of mass, once a period")
+    if overlay.goal is not None:
+        gx, gy = overlay.goal
+        ax.plot(*xyz(np.array([[gx, gy]])), "*", color="tab:green", ms=12, label="goal")
+        if overlay.goal_reach > 0 and view == "top":
+            from matplotlib.patches import Circle
+            ax.add_patch(Circle((gx, gy), overlay.goal_reach, fill=False, color="tab:green",
+                                ls=":"))
+    head = _head(shot)
+    if head is not None:
+        ax.plot(*xyz(head[None, :]), "^", color="tab:red", ms=7, mec="k", mew=0.5,
+                label="head")
+    if legend:
+        ax.legend(loc="upper left", fontsize=6, framealpha=0.8)
+
+
 def _frame_axes(ax, view: str, low: np.ndarray, high: np.ndarray) -> None:
     margin = 0.1
     if view == "top":
@@ -225,18 +281,32 @@ def _limits(view: str, shot_list: Sequence[Shot]) -> tuple[np.ndarray, np.ndarra
     return low, high
 
 
+def _reach(view: str, shot_list: Sequence[Shot], overlay: Overlay
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The picture's extent: the robot's reach, and the goal's where there is one."""
+    low, high = _limits(view, shot_list)
+    if overlay.goal is not None:
+        g = np.array([*overlay.goal, 0.0])[:len(low)]
+        pad = overlay.goal_reach + 0.1
+        low[:2], high[:2] = np.minimum(low[:2], g[:2] - pad), np.maximum(high[:2], g[:2] + pad)
+    return low, high
+
+
 def strip(out: str | Path, shot_list: Sequence[Shot], view: str, title: str = "",
-          panels: int = 4) -> Path:
-    """`panels` moments of the run side by side (first, evenly spaced, last): a PNG."""
+          panels: int = 4, overlay: Overlay = Overlay()) -> Path:
+    """`panels` moments of the run side by side (first, evenly spaced, last), with the
+    overlay: a PNG."""
     if not shot_list:
         raise ValueError("no /scene messages to draw")
     pick = [shot_list[int(i)] for i in np.linspace(0, len(shot_list) - 1,
                                                     min(panels, len(shot_list)))]
     plt, fig, axes = _figure(view, len(pick), (4.2, 3.8) if view == "top" else (4.6, 4.2))
-    low, high = _limits(view, shot_list)
-    for ax, s in zip(axes, pick):
+    low, high = _reach(view, shot_list, overlay)
+    for i, (ax, s) in enumerate(zip(axes, pick)):
         _draw(ax, view, s, low, high)
-        ax.set_title(f"{title}t = {s.time:.1f} s", fontsize=9)
+        draw_overlay(ax, view, s, overlay, legend=i == 0)
+        note = f"\n{overlay.note}" if overlay.note and i == len(pick) - 1 else ""
+        ax.set_title(f"{title}t = {s.time:.1f} s{note}", fontsize=9)
     fig.tight_layout()
     fig.savefig(out, dpi=100)
     plt.close(fig)
@@ -244,18 +314,21 @@ def strip(out: str | Path, shot_list: Sequence[Shot], view: str, title: str = ""
 
 
 def animate(out: str | Path, shot_list: Sequence[Shot], view: str, title: str = "",
-            fps: int = 10, progress: Callable[[int, int], None] | None = None) -> Path:
-    """An animated GIF (Pillow, which matplotlib already needs)."""
+            fps: int = 10, progress: Callable[[int, int], None] | None = None,
+            overlay: Overlay = Overlay()) -> Path:
+    """An animated GIF (Pillow, which matplotlib already needs), with the overlay."""
     if not shot_list:
         raise ValueError("no /scene messages to draw")
     from matplotlib.animation import FuncAnimation, PillowWriter
     plt, fig, (ax,) = _figure(view, 1, (7, 4.5) if view == "top" else (6.4, 5.2))
-    low, high = _limits(view, shot_list)
+    low, high = _reach(view, shot_list, overlay)
 
     def show(i):
         ax.clear()
         _draw(ax, view, shot_list[i], low, high)
-        ax.set_title(f"{title}t = {shot_list[i].time:.1f} s", fontsize=9)
+        draw_overlay(ax, view, shot_list[i], overlay, legend=True)
+        note = f"  ({overlay.note})" if overlay.note else ""
+        ax.set_title(f"{title}t = {shot_list[i].time:.1f} s{note}", fontsize=9)
 
     anim = FuncAnimation(fig, show, frames=len(shot_list))
     anim.save(str(out), writer=PillowWriter(fps=fps),

@@ -15,8 +15,8 @@ import foxglove
 from foxglove.websocket import ServerListener
 from mcap.records import Channel, Message, Schema
 
-from .logfile import LIVE_NAME, start_live
-from .mcaplog import records
+from .live_view import LIVE_NAME, start_live
+from .reader import records
 
 
 class Replay:

@@ -1,4 +1,4 @@
-"""The log writer process: `python -m tools.logwriter`, started by `tools.mcaplog.McapLog`.
+"""The log writer process: `python -m tools.logs.writer_process`, started by `tools.logs.run_log.McapLog`.
 
 It does the log's encoding and writing on a core of its own, so the control loop only hands
 over plain Python objects (pickled in batches). The way a ROS recorder runs beside the nodes it
@@ -33,7 +33,7 @@ import struct
 import sys
 
 from .background import to_background
-from .logfile import LogFile
+from .writer import LogFile
 
 LENGTH = struct.Struct("<I")
 

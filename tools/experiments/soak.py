@@ -31,11 +31,11 @@ from sim import worlds
 from sim.robots import ROBOTS
 from sim.server import SimulatedModules
 
-from .daemon.embedded import Embedded
-from .daemon.session import Session, run_session
-from .mcaplog import is_finished, read_messages
+from ..daemon.embedded import Embedded
+from ..daemon.loop import ENDINGS
+from ..daemon.session import Session, run_session
+from ..logs.reader import is_finished, read_messages
 
-ENDINGS = ("stop", "tripped", "lost", "controller", "error")
 
 
 @dataclass

@@ -13,7 +13,7 @@ import json
 import socket
 from collections.abc import Iterator
 
-from tools.unix_path import connect
+from tools.daemon.unix_path import connect
 
 
 class SteerRefused(ValueError):

@@ -20,7 +20,7 @@ def world_message(backend, phase: str = "run") -> dict:
 
 class SimFeed:
     """`sea sim --live`: the world and the modules' own sensing at WORLD_RATE of simulated
-    time, into a log or live view (`tools.mcaplog.McapLog`), called after each physics step."""
+    time, into a log or live view (`tools.logs.run_log.McapLog`), called after each physics step."""
 
     def __init__(self, log, backend, names: list[str]):
         self.log, self.backend, self.names = log, backend, names
