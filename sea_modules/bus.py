@@ -19,8 +19,11 @@ from urllib.parse import urlsplit
 import can
 
 from .cannelloni import CannelloniClient, CannelloniServer, format_address, parse_address
+from .remote import HubClient
 
-_CANNELLONI = {"cannelloni": CannelloniClient, "cannelloni-server": CannelloniServer}
+# the interfaces whose bus is ours (or our subclass of python-can's)
+_OURS = {"cannelloni": CannelloniClient, "cannelloni-server": CannelloniServer,
+         "remote": HubClient}
 _IFACE = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # Linux IFNAMSIZ is 16 with the NUL
 
 
@@ -83,7 +86,7 @@ def parse_bus_spec(spec: str) -> BusSpec:
             raise ValueError(f"bad bus spec {spec!r}: remote needs an explicit port")
         path = url.path or "/"
         return BusSpec("remote", f"{url.scheme}://{url.hostname}:{port}{path}")
-    if interface in _CANNELLONI:
+    if interface in ("cannelloni", "cannelloni-server"):
         try:
             host, port = parse_address(channel, server=interface == "cannelloni-server")
         except ValueError as exc:
@@ -92,7 +95,7 @@ def parse_bus_spec(spec: str) -> BusSpec:
     if interface == "socketcan" and not _IFACE.match(channel):
         raise ValueError(f"bad bus spec {spec!r}: {channel!r} is not a network interface name")
     if interface not in can.VALID_INTERFACES:
-        known = ", ".join(sorted(can.VALID_INTERFACES | set(_CANNELLONI)))
+        known = ", ".join(sorted(can.VALID_INTERFACES | set(_OURS)))
         raise ValueError(f"bad bus spec {spec!r}: unknown interface {interface!r} (known: {known})")
     return BusSpec(interface, channel)
 
@@ -111,8 +114,8 @@ def open_bus(spec: str, **kwargs) -> can.BusABC:
     if parsed.interface == "virtual":
         kwargs.setdefault("receive_own_messages", False)
     try:
-        if parsed.interface in _CANNELLONI:
-            return _CANNELLONI[parsed.interface](parsed.channel, **kwargs)
+        if parsed.interface in _OURS:
+            return _OURS[parsed.interface](parsed.channel, **kwargs)
         return can.Bus(interface=parsed.interface, channel=parsed.channel, **kwargs)
     except Exception as exc:  # each interface fails its own way: OSError, CanError, and
         #   python-can's kvaser a NameError when CANlib is missing

@@ -349,8 +349,22 @@ def hub(args: argparse.Namespace) -> int:
     import logging
 
     from can_remote.server import RemoteServer
+
+    class Hub(RemoteServer):
+        def handle_error(self, request, client_address) -> None:
+            """A client that went away mid-stream (killed: its socket reset) is one line,
+            not socketserver's traceback; anything else is still reported whole."""
+            exc = sys.exc_info()[1]
+            while exc is not None and exc.__context__ is not None:
+                exc = exc.__context__  # the first: what the client did, not the cleanup's
+            if not isinstance(exc, OSError):
+                return super().handle_error(request, client_address)
+            print(f"sea bus hub: the client at {client_address[0]}:{client_address[1]} went "
+                  f"away ({exc.strerror or exc}); serving the others", file=sys.stderr,
+                  flush=True)
+
     logging.getLogger("can_remote").setLevel(logging.WARNING)
-    server = RemoteServer(args.host, args.port, interface="virtual", channel=args.channel)
+    server = Hub(args.host, args.port, interface="virtual", channel=args.channel)
     stop = threading.Event()
 
     def shut(*_):

@@ -10,7 +10,7 @@ import sys
 import threading
 
 from sea_modules.bus import open_bus
-from sea_modules.cannelloni import CannelloniServer
+from sea_modules.cannelloni import CannelloniServer, PeerClosed
 from sea_modules.protocol import MAX_NODE
 from sim.faults import parse_fault
 from sim import worlds
@@ -119,24 +119,33 @@ def run(args: argparse.Namespace) -> int:
         print(f"sea sim: serving {len(nodes)} modules ({args.robot}, nodes {nodes.start}-"
               f"{nodes.stop - 1}) on {where}, {args.mode} at {args.rate:g} Hz", flush=True)
     feed = _live_feed(args, sim)
+    gone = None
     try:
         sim.run(stop, on_booted=serving, on_step=feed)
+    except PeerClosed as exc:  # the hub or the stream went away: a stop, said in a line
+        gone = str(exc)
     finally:
         try:
             sim.stop()
         finally:
-            bus.shutdown()
+            try:
+                bus.shutdown()
+            except OSError:  # the connection is dead already
+                pass
             if feed is not None:
                 feed.log.close()
     summary = _summary(args, sim, backend)
+    if gone is not None:
+        summary["stopped_by"] = gone
     if args.json:
         print(json.dumps(summary), flush=True)
     else:
-        print(f"sea sim: stopped after {int(sim.firmware.syncs.max())} SYNCs, "
+        why = f"{gone}: " if gone else ""
+        print(f"sea sim: {why}stopped after {int(sim.firmware.syncs.max())} SYNCs, "
               f"{sim.backend.time:.2f} s simulated, {sim.frames_sent} frames sent", flush=True)
         if "cycles" in summary:
             print("  " + describe(summary), flush=True)
-    return 0
+    return 0 if gone is None else 1
 
 
 def _live_feed(args: argparse.Namespace, sim: SimulatedModules):

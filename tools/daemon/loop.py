@@ -38,8 +38,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import can
 import numpy as np
 
+from sea_modules.driver import DriverError
 from sea_modules.protocol.constants import Status
 
 from controller.interface import Controller
@@ -51,7 +53,7 @@ ENABLED = int(Status.ENABLED)
 
 Sink = Callable[[str, float, dict], None]  # (topic, time in s, message)
 # the events that end a run, one of them last in every finished log (`sea log info`, the soak)
-ENDINGS = ("stop", "tripped", "lost", "controller", "error")
+ENDINGS = ("stop", "tripped", "lost", "bus", "controller", "error")
 
 
 @dataclass(frozen=True)
@@ -230,9 +232,13 @@ class ControlLoop:
             setpoints = start_pose + blend * (theta_d - start_pose)
             failed = self._not_finite(setpoints)
             if failed is None:
-                fb = self._cycle(setpoints)
-                setpoints = self._sent  # as limited and sent
-                failed = self._stopped_by(fb)
+                try:
+                    fb = self._cycle(setpoints)
+                except (DriverError, can.CanError, OSError) as exc:  # the bus or its peer died
+                    failed = self._bus_lost(exc)
+                else:
+                    setpoints = self._sent  # as limited and sent
+                    failed = self._stopped_by(fb)
             if failed is not None:
                 self._count({"cycle": k, "phase": "stop"}, start)  # the cycle that stopped it
                 return failed
@@ -361,6 +367,19 @@ class ControlLoop:
                 self.event("lost", f"no feedback from node(s) {self._lost()} while stopping",
                            level="error", nodes=self._lost())
                 break
+
+    def _bus_lost(self, exc: BaseException) -> LoopResult:
+        """A safe stop for a bus that failed under the loop: its peer (a hub, a cannelloni
+        stream, an adapter) went away. Nothing can reach the modules now; their watchdogs stop
+        them. Said in a line: the words of the first ConnectionError among the causes (a
+        peer that went away names itself: sea_modules' PeerClosed), or of the innermost."""
+        while exc.__cause__ is not None and not isinstance(exc, ConnectionError):
+            exc = exc.__cause__
+        why = str(exc) or type(exc).__name__
+        self._safe_stop()  # tried all the same: a bus can fail one way only
+        self.event("bus", f"the bus failed ({why}): the modules' watchdogs stop them",
+                   level="error")
+        return LoopResult(False, f"lost the bus ({why})", self.stats, self.t)
 
     def _safe_stop(self) -> None:
         """Disable every module now, without waiting for confirmations: e-stopped modules stay

@@ -14,7 +14,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import can
 import numpy as np
 
 from controller.interface import Controller
@@ -120,7 +119,7 @@ def run_session(s: Session, stop: threading.Event | None = None,
             commands.close()
         outlives = s.sim is not None and s.sim.running is not None
         if not outlives:
-            bus.shutdown()
+            _shutdown(bus)
         elif capture is not None:
             capture.detach()
         if log is not None:
@@ -168,27 +167,50 @@ def _modules(s: Session):
 
 class _Capture:
     """Raw frames into the log from whichever bus the run uses: the in-process bus's taps, or
-    a second connection to the bus with a python-can Notifier."""
+    a second connection to the bus read by a thread of its own. That thread ends quietly when
+    its bus fails (the peer went away): the loop's own connection fails too and says so, once
+    (python-can's Notifier would print the error's traceback from its thread)."""
 
     def __init__(self, log: McapLog, bus, sim, spec: str | None):
         self.loop: ControlLoop | None = None
         self.capture = CanCapture(log, lambda: self.loop.t if self.loop else 0.0)
-        self.bus, self.listener, self.notifier = bus, None, None
+        self.bus, self.listener, self.reader = bus, None, None
+        self._stop = threading.Event()
         if sim is not None:
             bus.taps.append(self.capture.on_message_received)
         else:
             self.listener = open_bus(spec)
-            self.notifier = can.Notifier(self.listener, [self.capture])
+            self.reader = threading.Thread(target=self._read, daemon=True,
+                                           name=f"the log's reader of {spec}")
+            self.reader.start()
+
+    def _read(self) -> None:
+        while not self._stop.is_set():
+            try:
+                msg = self.listener.recv(0.05)
+            except Exception:  # noqa: BLE001 (the bus is gone; the loop reports it)
+                return
+            if msg is not None:
+                self.capture.on_message_received(msg)
 
     def stop(self) -> None:
-        if self.notifier is not None:
-            self.notifier.stop()
-            self.listener.shutdown()
+        if self.reader is not None:
+            self._stop.set()
+            self.reader.join(1.0)
+            _shutdown(self.listener)
         self.capture.flush()
 
     def detach(self) -> None:
-        if self.notifier is None:
+        if self.reader is None:
             self.bus.taps.remove(self.capture.on_message_received)
+
+
+def _shutdown(bus) -> None:
+    """Close a bus whose peer may have gone: a failure to say goodbye is no news."""
+    try:
+        bus.shutdown()
+    except Exception:  # noqa: BLE001 (the connection is already dead)
+        pass
 
 
 def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:
