@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tools.daemon.loop import sleep_until
+from tools.daemon.pacing import sleep_until
 from tools.cli import main as sea
 
 

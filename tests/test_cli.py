@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -118,3 +119,23 @@ def test_render_of_a_log_without_a_world_says_which_runs_have_one(tmp_path):
     assert r.returncode == 2
     assert "only a run in one of the embedded simulator's worlds" in r.stderr
     assert "version" not in r.stderr
+
+
+def test_candump_decodes_from_the_venvs_path_as_cantools_does(run_log, tmp_path):
+    """`sea log candump --decode` and `sea bus decode`, run by the venv's own `sea` with no venv
+    on PATH, print what `python -m cantools decode --single-line` prints for the same frames."""
+    sea_bin = Path(sys.executable).parent / "sea"
+    bare = {**os.environ, "PATH": "/usr/bin:/bin"}
+    plain = sea("log", "candump", str(run_log)).stdout
+    cantools = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line",
+                               sea("bus", "dbc").stdout.strip()], input=plain,
+                              capture_output=True, text=True, timeout=120)
+    assert cantools.returncode == 0 and " :: HEARTBEAT_1(state: DISABLED" in cantools.stdout
+    ours = subprocess.run([str(sea_bin), "log", "candump", str(run_log), "--decode"],
+                          capture_output=True, text=True, timeout=120, env=bare)
+    assert ours.returncode == 0, ours.stderr
+    assert ours.stdout == cantools.stdout and len(ours.stdout.splitlines()) > 100
+    (tmp_path / "run.log").write_text(plain)
+    from_file = subprocess.run([str(sea_bin), "bus", "decode", str(tmp_path / "run.log")],
+                               capture_output=True, text=True, timeout=120, env=bare)
+    assert from_file.returncode == 0 and from_file.stdout == cantools.stdout

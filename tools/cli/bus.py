@@ -10,6 +10,7 @@
                                          renumber a module, addressed by its serial (DISABLED)
     sea bus hub --port 54701             a virtual bus for other processes, on 127.0.0.1
     sea bus dbc                          the installed DBC's path: cantools decode "$(sea bus dbc)"
+    sea bus decode run.log               a candump -L file decoded with it (cantools)
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from sea_modules.protocol import REGISTERS, InvalidFrame, Nmt, State
 from sea_modules.protocol.frames import classify
 
 from .errors import EnvironmentProblem
+from .hub import hub
 
 ALL_NODES = range(1, 128)
 
@@ -95,6 +97,10 @@ def _register_admin(bus_sub, with_bus) -> None:
                            "1..32), for cantools: python -m cantools decode \"$(sea bus dbc)\"")
     q.set_defaults(func=dbc)
 
+    q = bus_sub.add_parser("decode", help="decode a candump -L file (sea bus dump) with the "
+                           "installed DBC, as cantools does")
+    q.add_argument("file", nargs="?", help="the candump -L file (default: standard input)")
+    q.set_defaults(func=decode)
     q = bus_sub.add_parser("hub", help="serve a virtual CAN bus to other processes "
                            "(python-can-remote's websocket server), on 127.0.0.1")
     q.add_argument("--port", type=_port, default=54701,
@@ -344,41 +350,13 @@ def set_id(args: argparse.Namespace) -> int:
     return 0
 
 
-def hub(args: argparse.Namespace) -> int:
-    """python-can-remote's server on a virtual bus, bound to loopback unless asked."""
-    import logging
-
-    from can_remote.server import RemoteServer
-
-    class Hub(RemoteServer):
-        def handle_error(self, request, client_address) -> None:
-            """A client that went away mid-stream (killed: its socket reset) is one line,
-            not socketserver's traceback; anything else is still reported whole."""
-            exc = sys.exc_info()[1]
-            while exc is not None and exc.__context__ is not None:
-                exc = exc.__context__  # the first: what the client did, not the cleanup's
-            if not isinstance(exc, OSError):
-                return super().handle_error(request, client_address)
-            print(f"sea bus hub: the client at {client_address[0]}:{client_address[1]} went "
-                  f"away ({exc.strerror or exc}); serving the others", file=sys.stderr,
-                  flush=True)
-
-    logging.getLogger("can_remote").setLevel(logging.WARNING)
-    server = Hub(args.host, args.port, interface="virtual", channel=args.channel)
-    stop = threading.Event()
-
-    def shut(*_):
-        if not stop.is_set():
-            stop.set()
-            threading.Thread(target=server.shutdown, daemon=True).start()
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, shut)
-    host, port = server.server_address[:2]
-    print(f"sea bus hub: serving virtual:{args.channel} on ws://{host}:{port}/ "
-          f"(--bus remote:ws://{host}:{port})", flush=True)
-    try:
-        server.serve_forever(poll_interval=0.2)
-    finally:
-        server.server_close()
+def decode(args: argparse.Namespace) -> int:
+    """candump -L lines from a file or stdin, each with its message and signals (cantools)."""
+    from .decode import decode_lines, dbc_decoder
+    decoder = dbc_decoder()
+    if args.file is None:
+        decode_lines(sys.stdin, decoder)
+        return 0
+    with open(args.file) as f:
+        decode_lines(f, decoder)
     return 0

@@ -5,7 +5,7 @@ that is still being written or was killed.
     sea log plot run.mcap --field /shape.sigma_d --field /loop.execution -o run.png
     sea log plot run.mcap --preset shape -o shape.png       # Fig. 2 / Fig. 5: sigma_d, F_sigma
     sea log export run.mcap --csv /joints -o joints.csv
-    sea log candump run.mcap | python -m cantools decode "$(sea bus dbc)"
+    sea log candump run.mcap --decode                          # each frame decoded (cantools)
     sea log busload run.mcap --bitrate 1000000
     sea log recover killed.mcap -o fixed.mcap
     sea log render run.mcap -o run.gif                       # the world from /scene: GIF or PNG
@@ -31,6 +31,7 @@ from ..logs.render import VIEWS
 from .bar import frame_bar, wanted
 from .errors import EXIT_OK, EXIT_USAGE
 from .live import add_options as add_live_options
+from .decode import dbc_decoder
 from .log_info import cmd_info, damage_lines, damage_row
 from .log_plot import plot_fields, plot_preset
 
@@ -64,6 +65,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     dump = cmds.add_parser("candump", help="the raw frames, candump -L format")
     dump.add_argument("file", help=LOG)
     dump.add_argument("--interface", default="vcan0", help="interface name written on each line")
+    dump.add_argument("--decode", action="store_true",
+                      help="each frame's message and signals too, by cantools and the installed "
+                           "DBC (as `python -m cantools decode --single-line`)")
     dump.set_defaults(func=cmd_candump)
     load = cmds.add_parser("busload", help="bus utilisation per second, worst-case stuffing")
     load.add_argument("file", help=LOG)
@@ -158,10 +162,16 @@ def frames(path: str):
 
 
 def cmd_candump(args) -> int:
+    """candump -L lines; with --decode, each with its message and signals after ` :: `, as
+    `cantools decode --single-line` gives them, from the installed DBC (sea bus dbc)."""
     out = sys.stdout
+    decode = dbc_decoder() if args.decode else None
     for t, fid, data in frames(args.file):
-        out.write(f"({t:.6f}) {args.interface} {fid:03X}#{data.hex().upper()}\n")
+        line = f"({t:.6f}) {args.interface} {fid:03X}#{data.hex().upper()}"
+        out.write(line + (f" :: {decode(fid, data)}" if decode else "") + "\n")
     return 0
+
+
 
 
 def busload(path: str, bitrate: float) -> list[dict]:

@@ -1,8 +1,12 @@
-"""Raw CAN frames into the run's log (the `/can` channel)."""
+"""Raw CAN frames into the run's log (the `/can` channel), from whichever bus the run uses."""
 
 from __future__ import annotations
 
+import threading
+
 import can
+
+from sea_modules.bus import open_bus
 
 from ..logs.run_log import McapLog
 
@@ -38,3 +42,51 @@ class CanCapture(can.Listener):
             frames, self._frames = self._frames, []
             self._batch_start = frames[-1][0]
             self.log.write("/can", frames[0][0], frames)
+
+
+class Capture:
+    """Raw frames into the log from whichever bus the run uses: the in-process bus's taps, or
+    a second connection to the bus read by a thread of its own. That thread ends quietly when
+    its bus fails (the peer went away): the loop's own connection fails too and says so, once
+    (python-can's Notifier would print the error's traceback from its thread)."""
+
+    def __init__(self, log: McapLog, bus, sim, spec: str | None):
+        self.loop = None  # the ControlLoop, once it exists: its clock is the log's
+        self.capture = CanCapture(log, lambda: self.loop.t if self.loop else 0.0)
+        self.bus, self.listener, self.reader = bus, None, None
+        self._stop = threading.Event()
+        if sim is not None:
+            bus.taps.append(self.capture.on_message_received)
+        else:
+            self.listener = open_bus(spec)
+            self.reader = threading.Thread(target=self._read, daemon=True,
+                                           name=f"the log's reader of {spec}")
+            self.reader.start()
+
+    def _read(self) -> None:
+        while not self._stop.is_set():
+            try:
+                msg = self.listener.recv(0.05)
+            except Exception:  # noqa: BLE001 (the bus is gone; the loop reports it)
+                return
+            if msg is not None:
+                self.capture.on_message_received(msg)
+
+    def stop(self) -> None:
+        if self.reader is not None:
+            self._stop.set()
+            self.reader.join(1.0)
+            shutdown_quietly(self.listener)
+        self.capture.flush()
+
+    def detach(self) -> None:
+        if self.reader is None:
+            self.bus.taps.remove(self.capture.on_message_received)
+
+
+def shutdown_quietly(bus) -> None:
+    """Close a bus whose peer may have gone: a failure to say goodbye is no news."""
+    try:
+        bus.shutdown()
+    except Exception:  # noqa: BLE001 (the connection is already dead)
+        pass

@@ -46,6 +46,7 @@ from sea_modules.protocol.constants import Status
 
 from controller.interface import Controller
 
+from .pacing import sleep_until
 from .stats import LoopStats
 
 TRIPPED = int(Status.FAULT | Status.ESTOP | Status.WATCHDOG)
@@ -388,14 +389,3 @@ class ControlLoop:
             self.group.disable(wait=False)
         except Exception as exc:  # the modules' watchdogs stop them anyway
             self.event("error", f"disable failed during the safe stop: {exc!r}", level="error")
-
-
-def sleep_until(deadline: float) -> None:
-    """Sleep to 200 us before `deadline`, then spin: about 1 us late on this machine, against
-    about 100 us for a plain sleep (BENCHMARKS.md, the loop)."""
-    while True:
-        left = deadline - time.perf_counter()
-        if left <= 0:
-            return
-        if left > 0.0002:
-            time.sleep(left - 0.0002)

@@ -28,7 +28,7 @@ from ..logs.live_view import live_banner
 from ..logs.run_log import McapLog
 from .. import version
 from ..logs.world_feed import WORLD_RATE, world_message
-from .capture import CanCapture
+from .capture import Capture, shutdown_quietly
 from .commands import CommandServer
 from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
@@ -112,14 +112,14 @@ def run_session(s: Session, stop: threading.Event | None = None,
         commands = _open_commands(s, backend)
         log = _open_log(s, backend, hooks)
         if log and s.can_log:
-            capture = _Capture(log, bus, sim, s.bus)
+            capture = Capture(log, bus, sim, s.bus)
         return _run(s, bus, sim, backend, log, capture, end, stop, commands)
     finally:
         if commands is not None:
             commands.close()
         outlives = s.sim is not None and s.sim.running is not None
         if not outlives:
-            _shutdown(bus)
+            shutdown_quietly(bus)
         elif capture is not None:
             capture.detach()
         if log is not None:
@@ -163,54 +163,6 @@ def _modules(s: Session):
     if s.sim is not None:
         return embedded_modules(s.sim, s.robot, s.controller, rate=s.rate)
     return open_bus(s.bus), None, None
-
-
-class _Capture:
-    """Raw frames into the log from whichever bus the run uses: the in-process bus's taps, or
-    a second connection to the bus read by a thread of its own. That thread ends quietly when
-    its bus fails (the peer went away): the loop's own connection fails too and says so, once
-    (python-can's Notifier would print the error's traceback from its thread)."""
-
-    def __init__(self, log: McapLog, bus, sim, spec: str | None):
-        self.loop: ControlLoop | None = None
-        self.capture = CanCapture(log, lambda: self.loop.t if self.loop else 0.0)
-        self.bus, self.listener, self.reader = bus, None, None
-        self._stop = threading.Event()
-        if sim is not None:
-            bus.taps.append(self.capture.on_message_received)
-        else:
-            self.listener = open_bus(spec)
-            self.reader = threading.Thread(target=self._read, daemon=True,
-                                           name=f"the log's reader of {spec}")
-            self.reader.start()
-
-    def _read(self) -> None:
-        while not self._stop.is_set():
-            try:
-                msg = self.listener.recv(0.05)
-            except Exception:  # noqa: BLE001 (the bus is gone; the loop reports it)
-                return
-            if msg is not None:
-                self.capture.on_message_received(msg)
-
-    def stop(self) -> None:
-        if self.reader is not None:
-            self._stop.set()
-            self.reader.join(1.0)
-            _shutdown(self.listener)
-        self.capture.flush()
-
-    def detach(self) -> None:
-        if self.reader is None:
-            self.bus.taps.remove(self.capture.on_message_received)
-
-
-def _shutdown(bus) -> None:
-    """Close a bus whose peer may have gone: a failure to say goodbye is no news."""
-    try:
-        bus.shutdown()
-    except Exception:  # noqa: BLE001 (the connection is already dead)
-        pass
 
 
 def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:

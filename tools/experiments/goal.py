@@ -117,7 +117,6 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
             failed.append(exc)
     runner = threading.Thread(target=run)
     runner.start()
-    track, reached_at, goal = [], None, None
     try:
         end = time.time() + 60
         while not sock.exists() and time.time() < end and runner.is_alive():
@@ -125,18 +124,8 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
         if not runner.is_alive():  # it failed before it listened: its error, below
             return _failed(failed, summary)
         with SteerClient(str(sock), timeout=120) as planner:
-            state = planner.step()
-            while state.get("ok"):
-                com, modules = state["pose"]["com"], state["pose"]["modules"]
-                if goal is None:
-                    goal = (com[0] + offset[0], com[1] + offset[1])
-                track.append((state["t"], com[0], com[1]))
-                if reached_at is None and math.dist(com[:2], goal) < REACH:
-                    reached_at = state["t"]
-                    if stop_at_goal:
-                        stop.set()
-                kappa = pursue(com, modules, goal)[0] if steered and reached_at is None else 0.0
-                state = planner.step(kappa=kappa) if steered else planner.step()
+            track, reached_at, goal = _plan(planner, offset, steered,
+                                            stop.set if stop_at_goal else None)
     finally:
         runner.join(300)
     if failed or summary.get("exit") != 0:
@@ -152,6 +141,27 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
                                if reached_at is not None else None),
             "closest_m": float(min(math.dist(c, goal) for c in xy)),
             "final_distance_m": float(math.dist(xy[-1], goal)), "log": str(log)}
+
+
+def _plan(planner, offset: tuple[float, float], steered: bool, at_goal=None):
+    """The planner's side of a synchronised run: at each tick, the pose; the goal set at the
+    first, `offset` from the centre of mass; kappa by pure pursuit until reached (`steered`),
+    then straight on, `at_goal()` called once there. (track [(t, x, y)], reached at or None,
+    the goal)."""
+    track, reached_at, goal = [], None, None
+    state = planner.step()
+    while state.get("ok"):
+        com, modules = state["pose"]["com"], state["pose"]["modules"]
+        if goal is None:
+            goal = (com[0] + offset[0], com[1] + offset[1])
+        track.append((state["t"], com[0], com[1]))
+        if reached_at is None and math.dist(com[:2], goal) < REACH:
+            reached_at = state["t"]
+            if at_goal is not None:
+                at_goal()
+        kappa = pursue(com, modules, goal)[0] if steered and reached_at is None else 0.0
+        state = planner.step(kappa=kappa) if steered else planner.step()
+    return track, reached_at, goal
 
 
 def _failed(failed: list[BaseException], summary: dict):
