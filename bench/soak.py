@@ -1,5 +1,6 @@
-"""Soak test (issue 8): one hour of simulated time in lockstep, 1 % random loss of every frame
-the modules send, a module reboot every ten minutes.
+"""Soak test (docs/safety.md, "Restarting, and the soak"): one hour of simulated time in
+lockstep, 1 % random loss of every frame the modules send, a module reboot every ten
+minutes.
 
     python bench/soak.py [--hours 1] [--loss 0.01] [--reboot-every 600] [--world ideal]
                          [--out DIR] [--json]

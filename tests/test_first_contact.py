@@ -221,3 +221,31 @@ def test_every_option_has_help_and_every_command_a_description():
                     missing.append(f"{path} {'/'.join(action.option_strings) or action.dest}")
     walk(build_parser(), "sea")
     assert missing == []
+
+
+def test_benchmarks_open_with_todays_figure_for_each_target():
+    """BENCHMARKS.md starts with one table, a row a target (issue 32, item 22), whose every
+    command is a script in bench/ with options its parser declares, or `sea`, and whose every
+    row is dated."""
+    import re
+    text = (ROOT / "BENCHMARKS.md").read_text()
+    first = text.index("\n## ")
+    assert text[first:].startswith("\n## Today's figure for each target")
+    table = text[first:text.index("\n## ", first + 1)]
+    rows = [r for r in table.splitlines() if r.startswith("| ") and not r.startswith("| target")]
+    assert len(rows) >= 10
+    options: dict[str, set] = {}
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert len(cells) == 5, row
+        assert re.fullmatch(r"2026-\d\d-\d\d.*", cells[4]), row
+        command = cells[3].strip("`").split("`")[0]
+        if command.startswith("python bench/"):
+            script, *words = command.split()[1:]
+            options.setdefault(script, set()).update(w for w in words if w.startswith("--"))
+        else:
+            assert "sea " in command, row
+    for script, opts in options.items():  # each option one the script's parser declares
+        source = (ROOT / script).read_text()
+        declared = set(re.findall(r"add_argument\(\s*\"(--[a-z-]+)\"", source))
+        assert opts <= declared, (script, opts - declared)

@@ -1,5 +1,5 @@
-"""Fuzzing (issue 8): 10^5 random frames each at the decoder, the module firmware and the
-driver. Nothing escapes but the documented InvalidFrame; a frame a module counts as invalid
+"""Fuzzing (docs/safety.md): 10^5 random frames each at the decoder, the module firmware and
+the driver. Nothing escapes but the documented InvalidFrame; a frame a module counts as invalid
 changes none of its state; the driver counts every frame it is handed."""
 
 from __future__ import annotations
@@ -21,9 +21,19 @@ from sim.robots import ideal_backend, robot
 from sim.firmware import ModuleFirmware
 from sim.server import SimulatedModules
 
-BATCH, EXAMPLES = 1000, 100  # 10^5 frames per property
+N = 100_000  # random frames per property
+BATCH, EXAMPLES = 1000, 10  # and hypothesis's share, which shrinks a failure to its frame
 frames = st.lists(st.tuples(st.integers(0, 0x7FF), st.binary(max_size=8)),
                   min_size=BATCH, max_size=BATCH)
+
+
+def random_frames(n: int, seed: int) -> list[tuple[int, bytes]]:
+    """n frames of any id and 0 to 8 random bytes (numpy's generator: drawing them through
+    hypothesis took 15 s of the suite for 10^5)."""
+    rng = np.random.default_rng(seed)
+    ids, sizes = rng.integers(0, 0x800, n), rng.integers(0, 9, n)
+    data = rng.integers(0, 256, (n, 8), dtype=np.uint8)
+    return [(int(a), data[i, :k].tobytes()) for i, (a, k) in enumerate(zip(ids, sizes))]
 
 
 def _module_states(fw) -> np.ndarray:
@@ -31,12 +41,9 @@ def _module_states(fw) -> np.ndarray:
     return np.vstack([fw.state, fw.setpoint, *fw.config.values()]).astype(float)
 
 
-# One test for the decoder and the firmware on the same frames: drawing 10^5 frames is most
-# of the cost (about 15 s here), so they are drawn once for both properties.
-@pytest.mark.slow
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=True)
-@given(frames)
-def test_random_frames_the_decoder_raises_only_invalid_frame_and_the_firmware_survives(batch):
+def decoder_and_firmware_survive(batch: list[tuple[int, bytes]]) -> None:
+    """The decoder raises only InvalidFrame; a frame a module counts as invalid changes none of
+    its state."""
     for i, (_, payload) in enumerate(batch):
         spec = FRAMES[i % len(FRAMES)]
         try:
@@ -44,7 +51,6 @@ def test_random_frames_the_decoder_raises_only_invalid_frame_and_the_firmware_su
         except InvalidFrame:
             continue
         assert isinstance(values, dict) and len(payload) == spec.length
-    # the firmware: a frame a module counts as invalid changes none of its state
     spec = robot("snake18")
     fw = ModuleFirmware(spec.nodes, ideal_backend(spec), lambda arb, data: None)
     fw.boot(0.0, 0.0)
@@ -57,6 +63,17 @@ def test_random_frames_the_decoder_raises_only_invalid_frame_and_the_firmware_su
             after = _module_states(fw)
             changed = hit[(after[:, hit] != before[:, hit]).any(axis=0)]
             assert not changed.size, (hex(arb), payload.hex(), changed.tolist())
+
+
+@pytest.mark.slow
+def test_random_frames_the_decoder_raises_only_invalid_frame_and_the_firmware_survives():
+    decoder_and_firmware_survive(random_frames(N, seed=8))
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=True)
+@given(frames)
+def test_the_same_under_hypothesis_which_shrinks_what_fails(batch):
+    decoder_and_firmware_survive(batch)
 
 
 def test_the_driver_counts_every_random_frame_and_still_works():

@@ -115,6 +115,13 @@ def test_a_rerun_sweep_runs_nothing_that_finished(tmp_path):
     mended = sweep_cli(tmp_path)
     assert "3 already in" in mended["said"] and "1 to run" in mended["said"]
     assert table(store) == table_of(rows)
+    # the report reads the store alone: neither physics engine is imported for it
+    probe = ("import sys; from tools.cli import main; code = main(['experiment', 'report', "
+             f"{str(tmp_path / 'sweep')!r}]); "
+             "print(code, 'pymunk' in sys.modules, 'mujoco' in sys.modules)")
+    said = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          timeout=120)
+    assert said.stdout.strip().splitlines()[-1] == "0 False False", said.stdout + said.stderr
 
 
 def table_of(lines: list[str]) -> dict:

@@ -119,7 +119,8 @@ def _same(row: dict | None, params: dict) -> bool:
 
 
 def report(args: argparse.Namespace) -> int:
-    _, sweep_report, _ = _modules()
+    """A sweep's tables and figures from its store alone: no simulator imported."""
+    from ..experiments import sweep_report
     if not args.folder:
         raise ValueError("report: give the sweep's folder, as in `sea experiment report "
                          "results/sweep`")

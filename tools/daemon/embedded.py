@@ -38,7 +38,8 @@ class Embedded:
     fault_seed: int = 0
     running: tuple | None = None
     overlap: bool = True  # a SYNC's physics runs while the loop goes on (sim.overlap): the same
-    #   numbers, on a second core; off where every core already runs a trial of its own
+    #   numbers, on a second core; the faster path of the daemon's run in every world family
+    #   (docs/simulator.md, "Speed": bench/overlap_pairs.py)
 
 
 def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate: float):

@@ -1,5 +1,6 @@
-"""The soak run (issue 8): hours of simulated time in lockstep with random frame loss and a
-module reboot every so often, and the accounting that says whether it went right.
+"""The soak run (docs/safety.md, "Restarting, and the soak"): hours of simulated time in
+lockstep with random frame loss and a module reboot every so often, and the accounting that
+says whether it went right.
 
 The daemon runs against simulated modules that outlive it (`Session.modules`). A reboot is,
 by policy (docs/safety.md), a safe stop: the module comes back DISABLED and the host never
