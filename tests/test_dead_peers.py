@@ -68,6 +68,7 @@ def the_loss(ctl: subprocess.Popen, log: Path, peer: str) -> None:
     assert is_finished(log)
     events = [m for _, _, m in read_messages(log, {"/events"})]
     assert events[-1]["kind"] == "bus" and peer in events[-1]["text"]
+    assert [e["kind"] for e in events].count("error") == 0  # the bus's loss, said once
 
 
 @pytest.mark.slow

@@ -377,15 +377,18 @@ class ControlLoop:
         while exc.__cause__ is not None and not isinstance(exc, ConnectionError):
             exc = exc.__cause__
         why = str(exc) or type(exc).__name__
-        self._safe_stop()  # tried all the same: a bus can fail one way only
+        self._safe_stop(quiet=True)  # tried all the same: a bus can fail one way only
         self.event("bus", f"the bus failed ({why}): the modules' watchdogs stop them",
                    level="error")
         return LoopResult(False, f"lost the bus ({why})", self.stats, self.t)
 
-    def _safe_stop(self) -> None:
+    def _safe_stop(self, quiet: bool = False) -> None:
         """Disable every module now, without waiting for confirmations: e-stopped modules stay
-        latched, lost ones cannot answer, and the watchdog stops whoever misses this."""
+        latched, lost ones cannot answer, and the watchdog stops whoever misses this.
+        `quiet`: a failure is no news (the bus is known to be gone)."""
         try:
             self.group.disable(wait=False)
         except Exception as exc:  # the modules' watchdogs stop them anyway
-            self.event("error", f"disable failed during the safe stop: {exc!r}", level="error")
+            if not quiet:
+                self.event("error", f"disable failed during the safe stop: {exc!r}",
+                           level="error")
