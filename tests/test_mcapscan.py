@@ -117,3 +117,33 @@ def test_json_messages_read_back_as_json_reads_them(run_log, tmp_path):
            if topic in ("/events", "/loop")]
     assert len(got) == len(edge) and all(same(a, b) for a, b in zip(got, raw))
     assert type(got[1]["cycle"]) is int and got[1]["cycle"] == 2 ** 70
+
+
+def test_lz4_and_uncompressed_chunks_read_and_are_checked(tmp_path):
+    """Chunks as other writers make them (the mcap library's, lz4 or none): the same messages
+    as the library reads, and a flipped byte in one is damage, not data."""
+    from mcap.writer import CompressionType, Writer
+    from tools.logs.scan import DamagedLog
+    for compression in (CompressionType.LZ4, CompressionType.NONE):
+        path = tmp_path / f"{compression.name}.mcap"
+        with open(path, "wb") as f:
+            w = Writer(f, chunk_size=2048, compression=compression)
+            w.start()
+            sid = w.register_schema("s", "jsonschema", b"{}")
+            cid = w.register_channel("/t", "json", sid)
+            for i in range(400):
+                w.add_message(cid, i, json.dumps({"i": i}).encode(), i)
+            w.finish()
+        assert scanned_messages(path) == stream_messages(path)
+        assert len(scanned_messages(path)) == 400
+        with open(path, "rb") as f:
+            chunk = make_reader(f).get_summary().chunk_indexes[1]
+        data = bytearray(path.read_bytes())
+        data[chunk.chunk_start_offset + chunk.chunk_length - 20] ^= 0xFF  # in its records
+        bad = tmp_path / "bad.mcap"
+        bad.write_bytes(bytes(data))
+        try:
+            got = scanned_messages(bad)
+        except DamagedLog:
+            continue
+        raise AssertionError(f"{compression.name}: {len(got)} messages read from a damaged file")

@@ -9,7 +9,8 @@ import sys
 from collections.abc import Callable, Iterable
 
 # a candump -L line: (time) interface ID#DATA
-CANDUMP = re.compile(r"^\((?P<t>[0-9.]+)\)\s+(?P<iface>\S+)\s+(?P<id>[0-9A-Fa-f]+)#(?P<data>[0-9A-Fa-f]*)$")
+CANDUMP = re.compile(r"^\((?P<t>[0-9.]+)\)\s+(?P<iface>\S+)\s+"
+                     r"(?P<id>[0-9A-Fa-f]+)#(?P<data>[0-9A-Fa-f]*)$")
 
 
 def dbc_decoder():

@@ -51,9 +51,8 @@ def summarise(path: str) -> dict:
         "ended_by": next((e["kind"] for e in reversed(events) if e["kind"] in RUN_ENDINGS), None),
         "damage": [damage_row(d, start_ns) for d in damage],
         "messages_lost": None if written is None else written - sum(counts.values()),
-        "channels": {topic: {"messages": counts[topic],
-                             "rate_hz": round(counts[topic] / duration, 2) if duration > 0 else None}
-                     for topic in sorted(counts)},
+        "channels": {topic: {"messages": counts[topic], "rate_hz": round(
+            counts[topic] / duration, 2) if duration > 0 else None} for topic in sorted(counts)},
         "loop": stats, "events": events, "commands": commands,
         "metadata": meta,
         "progress": log_progress(world_t, com, meta.get("run", {})),

@@ -1,9 +1,9 @@
 """`sea demo`'s picture, drawn by a child process that makes itself ready while the run goes.
 
 Importing matplotlib and this package takes about a second of CPU, a fifth of the demo's whole
-command. The child does it at the start, in the cores' idle time (tools.logs.background.to_background:
-a lockstep run keeps both cores busy, and the child must not take turns with the run's physics
-thread). It then says "ready", waits for the log's path and the picture's on stdin, draws the
+command. The child does it at the start, in the cores' idle time
+(tools.logs.background.to_background: a lockstep run keeps both cores busy, and the child must
+not take turns with the run's physics thread). It then says "ready", waits for the log's path and the picture's on stdin, draws the
 plot with `plot_preset`, and answers "ok".
 
 The caller draws the picture itself when the child is not ready yet (a short run), or fails in

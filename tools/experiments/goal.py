@@ -3,8 +3,8 @@ channel (issue 18: shape as the middle layer).
 
 Each trial is a daemon run (`run_session`, the embedded planar simulator in lockstep) with a
 command socket synchronised every PLAN_EVERY s (`--command-sync`), and a planner in the same
-process that steps it through `tools.daemon.steer_client.SteerClient`, as a planner on the robot's computer
-would. The planner is pure pursuit on the heading through kappa: the body's heading is its
+process that steps it through `tools.daemon.steer_client.SteerClient`, as a planner on the
+robot's computer would. The planner is pure pursuit on the heading through kappa: the body's heading is its
 modules' principal axis, pointing to the head (the pose the run reports, the simulator's truth
 standing in for localisation); the bearing error alpha to the goal gives
 kappa = -GAIN sin(alpha), clipped to the steering limit (kappa > 0 turns the snake clockwise,

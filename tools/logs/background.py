@@ -1,7 +1,7 @@
 """A helper process's priority: the cores' idle time only. The log's writer in a lockstep run
-(tools.logs.writer_process) and `sea demo`'s plotter (tools.cli.warm_plot) run beside a loop whose thread
-and simulator physics thread keep both cores of a small machine busy; at their priority a helper
-takes turns with the physics thread, which the loop then waits for."""
+(tools.logs.writer_process) and `sea demo`'s plotter (tools.cli.warm_plot) run beside a loop
+whose thread and simulator physics thread keep both cores of a small machine busy; at their
+priority a helper takes turns with the physics thread, which the loop then waits for."""
 
 from __future__ import annotations
 

@@ -64,9 +64,11 @@ class McapLog:
         if process:
             # the writer's imports (about 0.1 s) overlap the daemon's discovery: its "ready"
             # is read at the first hand-over after it came, or at close (flush)
-            # background: a lockstep run's writer takes the cores' idle time (tools.logs.writer_process)
+            # background: a lockstep run's writer takes the cores' idle time
+            #   (tools.logs.writer_process)
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "tools.logs.writer_process", *["--background"] * self.background],
+                [sys.executable, "-m", "tools.logs.writer_process",
+                 *["--background"] * self.background],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE)
             try:
                 fcntl.fcntl(self._proc.stdin.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)

@@ -1,6 +1,6 @@
 """One run's log being written, and its live view: foxglove-sdk (MCAP writing, Foxglove's
-well-known schemas and its WebSocket server, in Rust). `tools.logs.writer_process` runs it in a process of
-its own; `tools.logs.run_log.McapLog` is what the daemon writes to.
+well-known schemas and its WebSocket server, in Rust). `tools.logs.writer_process` runs it in
+a process of its own; `tools.logs.run_log.McapLog` is what the daemon writes to.
 
 Channels (docs/daemon.md, "Logs"):
 - ours, JSON with a JSON schema (Foxglove plots them by message path): `/joints`, `/shape`,

@@ -1,4 +1,5 @@
-"""The log writer process: `python -m tools.logs.writer_process`, started by `tools.logs.run_log.McapLog`.
+"""The log writer process: `python -m tools.logs.writer_process`, started by
+`tools.logs.run_log.McapLog`.
 
 It does the log's encoding and writing on a core of its own, so the control loop only hands
 over plain Python objects (pickled in batches). The way a ROS recorder runs beside the nodes it
@@ -6,8 +7,8 @@ records. The loop no longer pays for the JSON and MCAP encoding (about 200 us a 
 100 Hz in the same thread, BENCHMARKS.md), and no writer thread competes with it for the GIL.
 
 The pipe, on stdin: frames of a 4-byte little-endian length and a pickle. The first holds
-(path or None, metadata, live (host, port) or None, LogFile options); each later one, a list of items for
-`LogFile.write`. An empty frame or the end of stdin finishes the file. So does the parent's
+(path or None, metadata, live (host, port) or None, LogFile options); each later one, a list
+of items for `LogFile.write`. An empty frame or the end of stdin finishes the file. So does the parent's
 death: its end of the pipe closes, and a killed daemon leaves a finished log (less the batch
 it had not yet handed over).
 
