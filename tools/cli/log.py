@@ -32,7 +32,7 @@ from .bar import frame_bar, wanted
 from .errors import EXIT_OK, EXIT_USAGE
 from .live import add_options as add_live_options
 from .decode import dbc_decoder
-from .log_info import cmd_info, damage_lines, damage_row
+from .log_info import cmd_info, damage_row, damage_text
 from .log_plot import plot_fields, plot_preset
 
 
@@ -205,10 +205,9 @@ def cmd_recover(args) -> int:
     if not done.damage:
         return EXIT_OK
     start_ns = int(read_metadata(args.output).get("time", {}).get("start_ns", 0))
-    s = {"file": args.file, "damage": [damage_row(d, start_ns) for d in done.damage],
-         "messages_lost": None}
-    print("\n".join(line.replace("  DAMAGED:", "sea log recover: dropped, damaged:", 1)
-                    for line in damage_lines(s)[:-1]), file=sys.stderr)
+    for d in done.damage:
+        print(f"sea log recover: dropped, damaged: {damage_text(damage_row(d, start_ns))}",
+              file=sys.stderr)
     print("sea log recover: every good chunk after the damage was kept", file=sys.stderr)
     return EXIT_USAGE
 

@@ -82,22 +82,24 @@ def _state(s: dict) -> str:
     return f"{s['file']}: {state}, {s['duration_s']:.2f} s"
 
 
-def damage_lines(s: dict) -> list[str]:
-    lines = []
-    for d in s["damage"]:
-        chunks = "chunks unknown" if d["chunks"] is None else \
-            f"{d['chunks']} chunk{'s' * (d['chunks'] != 1)}"
-        messages = "messages unknown" if d["messages"] is None else f"{d['messages']} messages"
-        when = "" if d["from_s"] is None and d["to_s"] is None else \
-            f", {_at(d['from_s'], 'the start')} to {_at(d['to_s'], 'the end')} of the run"
-        lines.append(f"  DAMAGED: bytes {d['bytes'][0]} to {d['bytes'][1]} ({chunks}, {messages}"
-                     f"{when}): {d['why']}")
-    if s["damage"]:
-        lost = "" if s["messages_lost"] is None else \
-            f"; the file's summary counts {s['messages_lost']} messages not read"
-        lines.append(f"  the rest was read{lost}; `sea log recover {s['file']} -o FILE.mcap` "
-                     "keeps every good chunk")
-    return lines
+def damage_text(d: dict) -> str:
+    """One damaged span (a `damage_row`) in words: bytes, chunks, messages, the run's times."""
+    chunks = "chunks unknown" if d["chunks"] is None else \
+        f"{d['chunks']} chunk{'s' * (d['chunks'] != 1)}"
+    messages = "messages unknown" if d["messages"] is None else f"{d['messages']} messages"
+    when = "" if d["from_s"] is None and d["to_s"] is None else \
+        f", {_at(d['from_s'], 'the start')} to {_at(d['to_s'], 'the end')} of the run"
+    return f"bytes {d['bytes'][0]} to {d['bytes'][1]} ({chunks}, {messages}{when}): {d['why']}"
+
+
+def _damage_lines(s: dict) -> list[str]:
+    if not s["damage"]:
+        return []
+    lost = "" if s["messages_lost"] is None else \
+        f"; the file's summary counts {s['messages_lost']} messages not read"
+    return [f"  DAMAGED: {damage_text(d)}" for d in s["damage"]] + [
+        f"  the rest was read{lost}; `sea log recover {s['file']} -o FILE.mcap` keeps every "
+        "good chunk"]
 
 
 def _at(t: float | None, otherwise: str) -> str:
@@ -165,7 +167,8 @@ def cmd_info(args) -> int:
         print(json.dumps(s, indent=2))
         return code
     print(_state(s))
-    print("\n".join(damage_lines(s)) if s["damage"] else "", end="\n" if s["damage"] else "")
+    for line in _damage_lines(s):
+        print(line)
     run = s["metadata"].get("run", {})
     if run:
         print(f"  run: {run.get('controller')} on {run.get('robot')} via {run.get('bus')}, "

@@ -128,10 +128,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             sim.stop()
         finally:
-            try:
-                bus.shutdown()
-            except OSError:  # the connection is dead already
-                pass
+            bus.shutdown()
             if feed is not None:
                 feed.log.close()
     summary = _summary(args, sim, backend)

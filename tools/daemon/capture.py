@@ -76,17 +76,9 @@ class Capture:
         if self.reader is not None:
             self._stop.set()
             self.reader.join(1.0)
-            shutdown_quietly(self.listener)
+            self.listener.shutdown()
         self.capture.flush()
 
     def detach(self) -> None:
         if self.reader is None:
             self.bus.taps.remove(self.capture.on_message_received)
-
-
-def shutdown_quietly(bus) -> None:
-    """Close a bus whose peer may have gone: a failure to say goodbye is no news."""
-    try:
-        bus.shutdown()
-    except Exception:  # noqa: BLE001 (the connection is already dead)
-        pass

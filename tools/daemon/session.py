@@ -28,7 +28,7 @@ from ..logs.live_view import live_banner
 from ..logs.run_log import McapLog
 from .. import version
 from ..logs.world_feed import WORLD_RATE, world_message
-from .capture import Capture, shutdown_quietly
+from .capture import Capture
 from .commands import CommandServer
 from .embedded import Embedded, embedded_modules
 from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
@@ -119,7 +119,7 @@ def run_session(s: Session, stop: threading.Event | None = None,
             commands.close()
         outlives = s.sim is not None and s.sim.running is not None
         if not outlives:
-            shutdown_quietly(bus)
+            bus.shutdown()
         elif capture is not None:
             capture.detach()
         if log is not None:

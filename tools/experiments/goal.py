@@ -121,15 +121,15 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
         end = time.time() + 60
         while not sock.exists() and time.time() < end and runner.is_alive():
             time.sleep(0.01)
-        if not runner.is_alive():  # it failed before it listened: its error, below
-            return _failed(failed, summary)
+        if not runner.is_alive():  # it failed before it listened
+            raise _failure(failed, summary)
         with SteerClient(str(sock), timeout=120) as planner:
             track, reached_at, goal = _plan(planner, offset, steered,
                                             stop.set if stop_at_goal else None)
     finally:
         runner.join(300)
     if failed or summary.get("exit") != 0:
-        return _failed(failed, summary)
+        raise _failure(failed, summary)
     xy = np.array([(x, y) for _, x, y in track])
     ts = np.array([t for t, _, _ in track])
     upto = xy if reached_at is None else xy[ts <= reached_at + 1e-9]
@@ -164,11 +164,11 @@ def _plan(planner, offset: tuple[float, float], steered: bool, at_goal=None):
     return track, reached_at, goal
 
 
-def _failed(failed: list[BaseException], summary: dict):
-    """Raise what stopped the run: its exception, or the daemon's reason."""
+def _failure(failed: list[BaseException], summary: dict) -> BaseException:
+    """What stopped the run: its exception, or the daemon's reason as an error."""
     if failed:
-        raise failed[0]
-    raise RuntimeError(f"the run failed: {summary.get('reason', 'it never started')}")
+        return failed[0]
+    return RuntimeError(f"the run failed: {summary.get('reason', 'it never started')}")
 
 
 def report(trials: list[Trial], results: list[dict], opts) -> dict:

@@ -119,6 +119,12 @@ def _chunk_data(body: bytes) -> bytes:
     return data
 
 
+def _message(full: bool, channel: int, seq: int, log_time: int, pub: int, payload: bytes):
+    """A message as the readers take it: the mcap library's record, or a plain tuple."""
+    return (Message(channel, log_time, payload, pub, seq) if full
+            else (channel, log_time, payload))
+
+
 def _messages(data: bytes, keep: Callable[[int], bool], full: bool) -> Iterator:
     """The records of a chunk's uncompressed data."""
     pos, end = 0, len(data) - RECORD.size
@@ -128,9 +134,8 @@ def _messages(data: bytes, keep: Callable[[int], bool], full: bool) -> Iterator:
         if opcode == _MESSAGE:
             channel, seq, log_time, pub = MESSAGE.unpack_from(data, pos)
             if keep(channel):
-                payload = data[pos + MESSAGE.size:pos + n]
-                yield (Message(channel, log_time, payload, pub, seq) if full
-                       else (channel, log_time, payload))
+                yield _message(full, channel, seq, log_time, pub,
+                               data[pos + MESSAGE.size:pos + n])
         elif opcode in _IN_CHUNK:
             yield _parse(opcode, data[pos:pos + n])
         pos += n
@@ -144,10 +149,8 @@ def _read(opcode: int, body: bytes, keep: Callable[[int], bool], full: bool):
         return _messages(data, keep, full), *CHUNK_HEAD.unpack_from(body)[:2]
     if opcode == _MESSAGE:
         channel, seq, t, pub = MESSAGE.unpack_from(body)
-        if not keep(channel):
-            return (), t, t
-        payload = body[MESSAGE.size:]
-        return [Message(channel, t, payload, pub, seq) if full else (channel, t, payload)], t, t
+        kept = [_message(full, channel, seq, t, pub, body[MESSAGE.size:])] if keep(channel) else []
+        return kept, t, t
     return [_parse(opcode, body)], None, None
 
 
@@ -249,7 +252,7 @@ def scan(path: str | Path, keep: Callable[[int], bool] = lambda channel: True,
         if len(f.read(len(MAGIC))) < len(MAGIC):  # tools.logs.reader.checked_log has looked
             return
         end = os.fstat(f.fileno()).st_size
-        summary = _summary(f, end)
+        summary: _Summary | None | bool = False  # read at the first damage (False: not yet)
         pos, last_ns, open_span = len(MAGIC), None, None
         while pos + RECORD.size <= end:
             f.seek(pos)
@@ -279,6 +282,8 @@ def scan(path: str | Path, keep: Callable[[int], bool] = lambda channel: True,
             if why is None:
                 pos = body_at + n
                 continue
+            if summary is False:
+                summary = _summary(f, end)
             resume = _next_chunk(f, pos, end, summary)
             torn = why.startswith("a record that runs past") and summary is None
             if resume is None and torn:
