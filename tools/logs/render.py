@@ -34,7 +34,7 @@ class Overlay:
     com_times: np.ndarray | None = None  # (K,) s: when; a moment shows those up to it
     goal: tuple[float, float] | None = None
     goal_reach: float = 0.0  # m: the goal counts as reached within it
-    note: str = ""  # a line under the first panel's title, e.g. "reached at 13.5 s"
+    note: str = ""  # under the last panel's title (a GIF: beside each), e.g. "reached at 13.5 s"
 
 
 HEAD = "module 1"  # the scene's name for the head module (sim's module 0: head first)
