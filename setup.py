@@ -1,12 +1,15 @@
 """The compiled parts (issue 15): the simulators' substep loops, one C call a control period
 instead of some 30 numpy and engine calls a millisecond, and the simulated firmware's per-SYNC
 arithmetic, three C calls instead of some sixty numpy calls on arrays of 18:
-- sim/planar/_substeps.c: the planar snake (the motors, the springs, Chipmunk, the contacts);
-- sim/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step);
-- sim/_firmware.c: supervision, FEEDBACK encoding and servo commands (sim/firmware_kernel.py);
-- sim/_motor.c: the motor model's end of a period and its sensors (sim/motor.py), and the
-  ideal joints' period (sim/backend.py).
-The substep loops share the motor model (sim/substeps.h) and call the engines' own libraries
+- sim/physics/planar/_substeps.c: the planar snake (the motors, the springs, Chipmunk, the
+  contacts);
+- sim/physics/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step);
+- sim/module/_firmware.c: supervision, FEEDBACK encoding and servo commands
+  (sim/module/firmware_kernel.py);
+- sim/module/_motor.c: the motor model's end of a period and its sensors (sim/module/motor.py),
+  and the
+  ideal joints' period (sim/physics/backend.py).
+The substep loops share the motor model (sim/module/motor.h) and call the engines' own libraries
 through function addresses, so no engine headers or libraries are needed to build them.
 
 Everything else is in pyproject.toml. The extensions are optional: where no C compiler is found
@@ -21,11 +24,13 @@ from setuptools import Extension, setup
 FLAGS = ["-O2", "-ffp-contract=off"]
 
 setup(ext_modules=[
-    Extension(f"sim.{engine}._substeps", [f"sim/{engine}/_substeps.c"], include_dirs=["sim"],
-              depends=["sim/substeps.h", "sim/worker.h"], extra_compile_args=FLAGS, optional=True)
+    Extension(f"sim.physics.{engine}._substeps", [f"sim/physics/{engine}/_substeps.c"],
+              include_dirs=["sim/module", "sim/physics"],
+              depends=["sim/module/motor.h", "sim/physics/worker.h"], extra_compile_args=FLAGS,
+              optional=True)
     for engine in ("planar", "mujoco")
 ] + [
-    Extension(f"sim.{name}", [f"sim/{name}.c"], include_dirs=["sim"],
-              depends=["sim/substeps.h"], extra_compile_args=FLAGS, optional=True)
+    Extension(f"sim.module.{name}", [f"sim/module/{name}.c"], include_dirs=["sim/module"],
+              depends=["sim/module/motor.h"], extra_compile_args=FLAGS, optional=True)
     for name in ("_firmware", "_motor")
 ])

@@ -34,7 +34,7 @@ from sea_modules.busload import frame_bits, max_rate
 from sea_modules.driver import decode_feedback
 from sea_modules.protocol import FEEDBACK, GROUP_POS, SYNC, dbc
 from sea_modules.protocol.layout import TYPES
-from sim.server import SimulatedModules
+from sim.bus.server import SimulatedModules
 
 N = 18
 

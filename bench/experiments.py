@@ -34,7 +34,7 @@ from tools.experiments.trial import run_one
 
 def bare_engine_period_us(seed: int, periods: int = 2000) -> float:
     """Chipmunk alone on board `seed`'s world: wall time per 10 ms period, motors frozen."""
-    from sim.planar import PlanarBackend, random_board
+    from sim.physics.planar import PlanarBackend, random_board
     space = PlanarBackend(random_board(seed)).world.space
     t0 = time.perf_counter()
     for _ in range(periods * 10):

@@ -24,8 +24,8 @@ import numpy as np
 
 from controller.registry import build
 from sim import worlds
-from sim.robots import SNAKE18
-from sim.signals import POSITION
+from sim.world.robots import SNAKE18
+from sim.module.signals import POSITION
 
 N, DT = 18, 0.01
 SETTINGS = {"tolerance 1e-6": {"tolerance": 1e-6}, "tolerance 1e-5": {"tolerance": 1e-5},

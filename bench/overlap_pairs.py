@@ -1,4 +1,4 @@
-"""The daemon's run with each SYNC's physics overlapped (sim.overlap) against the same run with
+"""The daemon's run with each SYNC's physics overlapped (sim.bus.overlap) against the same run with
 the physics stepped in one piece, in interleaved pairs, for each family of worlds (issue 32,
 item 21; docs/simulator.md, "Speed"):
 

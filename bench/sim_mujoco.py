@@ -2,16 +2,16 @@
 
     python bench/sim_mujoco.py [--seconds 30] [--seed 1] [--world WORLD] [--repeats 3] [--json]
 
-1. Through the bus: `ModuleGroup.cycle()` over the in-process bus (`sim.inprocess`, what
+1. Through the bus: `ModuleGroup.cycle()` over the in-process bus (`sim.bus.inprocess`, what
    `sea control --sim` uses) to `SimulatedModules` answering from a `MujocoBackend` on the rock
    pile `rocks:SEED` (lockstep, 100 Hz control, 1 kHz physics), the three-window controller
    closing the loop on the reported torques. Real-time factor = simulated time / wall time.
-   Then the same with each SYNC's physics overlapping the host (`sim.overlap`), as
+   Then the same with each SYNC's physics overlapping the host (`sim.bus.overlap`), as
    `sea control --sim` runs it. `--world pegs3d:1100` puts the snake on a peg board's 3-D
    twin instead (issue 31), `--contact-time S` hardens its contacts.
 2. Baseline, same process: the same commands replayed straight into a fresh backend (MuJoCo
    and the module motors, no bus, firmware or driver), with the compiled substep loop
-   (sim/mujoco/_substeps.c) and with the numpy one. Bare `mj_step` is timed call by call
+   (sim/physics/mujoco/_substeps.c) and with the numpy one. Bare `mj_step` is timed call by call
    inside the numpy run, so on exactly the states every path goes through (compiled and numpy
    give the same trajectory bit for bit). Every figure is also given over bare `mj_step`
    (issue 15's targets: x15 for the snake, x30 for the hexapod, through the bus).
@@ -36,13 +36,13 @@ import numpy as np
 
 from controller.registry import build
 from sea_modules import ModuleGroup
-from sim.signals import POSITION
-from sim.inprocess import pair
-from sim.mujoco import substeps as substeps_module
-from sim.mujoco.backend import MujocoBackend
-from sim.mujoco.scene import with_contacts
-from sim.mujoco.worlds import parse_world_3d
-from sim.server import SimulatedModules
+from sim.module.signals import POSITION
+from sim.bus.inprocess import pair
+from sim.physics.mujoco import substeps as substeps_module
+from sim.physics.mujoco.backend import MujocoBackend
+from sim.physics.mujoco.scene import with_contacts
+from sim.physics.mujoco.worlds import parse_world_3d
+from sim.bus.server import SimulatedModules
 
 N, DT = 18, 0.01
 
@@ -51,7 +51,7 @@ CONTACT_TIME: float | None = None  # --contact-time: the snake's worlds' contact
 
 
 def _backend(world: str, robot: str, ctl, compiled: bool = True):
-    from sim.robots import ROBOTS
+    from sim.world.robots import ROBOTS
     spec = ROBOTS[robot]
     q = ctl.reset(0.0) if robot == "hexapod12" else None  # the hexapod starts standing
     w = parse_world_3d(world)
@@ -63,7 +63,7 @@ def _backend(world: str, robot: str, ctl, compiled: bool = True):
 def through_the_bus(seconds: float, world: str, robot: str = "snake18",
                     controller: str = "three-windows", overlap: bool = False
                     ) -> tuple[dict, list]:
-    """With `overlap`, each SYNC's physics runs while the host goes on (sim.overlap), as the
+    """With `overlap`, each SYNC's physics runs while the host goes on (sim.bus.overlap), as the
     daemon's embedded simulator does."""
     ctl = build(controller)
     be, n = _backend(world, robot, ctl)
@@ -187,7 +187,7 @@ def main() -> None:
           f"{step} physics ({result['machine']})")
     o = result["through_the_bus_overlapped"]
     print(f"  through the in-process bus: x{bus['rtf']:.1f} real time ({bus['cycle_us_mean']:.0f} "
-          f"us per cycle); overlapped (sim.overlap, the daemon's) x{o['rtf']:.1f} "
+          f"us per cycle); overlapped (sim.bus.overlap, the daemon's) x{o['rtf']:.1f} "
           f"({o['cycle_us_mean']:.0f} us)")
     print(f"  physics only, same commands: x{p['rtf']:.1f} ({p['step_us_mean']:.0f} us per 10 ms "
           f"step; numpy substeps x{pn['rtf']:.1f}); bare mj_step {pn['mj_step_us']:.1f} us "

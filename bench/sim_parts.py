@@ -4,7 +4,8 @@ run (BENCHMARKS.md, "Issue 15, seventh pass"):
     python bench/sim_parts.py [--repeats 7] [--json]
 
 1. The ideal joints' period (`IdealBackend.step(0.01)`, 18 joints, ten 1 ms substeps): the
-   compiled call (sim/_motor.c `ideal_period`) against the numpy loop (the kernel switched off,
+   compiled call (sim/module/_motor.c `ideal_period`) against the numpy loop (the kernel switched
+   off,
    as SEA_SIM_NUMPY=1 does).
 2. A SYNC's 18 FEEDBACK frames from the simulated modules to the in-process bus, with a tap
    on it as the daemon's raw-frame log has: in one call (`send_all`) against one `send` each.
@@ -31,10 +32,11 @@ import numpy as np
 from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
 
-from sim import motor
-from sim.inprocess import pair
-from sim.robots import SNAKE18, ideal_backend
-from sim.server import SimulatedModules
+from sim.module import motor
+from sim.bus.inprocess import pair
+from sim.world.robots import SNAKE18
+from sim.physics.backend import ideal_backend
+from sim.bus.server import SimulatedModules
 from tools.cli import main as sea
 from tools.logs.reader import read_messages, read_metadata
 

@@ -7,12 +7,12 @@
    control, 1 kHz physics), the three-window controller closing the loop on the reported
    torques. Real-time factor = simulated time / wall time. The same run also times the
    backend's `step()` calls, so the share of the physics in it is visible.
-   Then the same through `sim.inprocess`, the bus the embedded simulator uses: the modules
+   Then the same through `sim.bus.inprocess`, the bus the embedded simulator uses: the modules
    answer in the sender's thread, with no simulator thread; and again with each SYNC's
-   physics overlapping the host (`sim.overlap`), as the embedded simulator runs it.
+   physics overlapping the host (`sim.bus.overlap`), as the embedded simulator runs it.
 2. Physics only, same process, same commands replayed straight into a fresh backend: the
    real-time factor of the pymunk world and the module motors with no bus, firmware or driver,
-   with the compiled substep loop (sim/planar/_substeps.c) and with the numpy one.
+   with the compiled substep loop (sim/physics/planar/_substeps.c) and with the numpy one.
 3. The daemon's own run, as `sea control --sim pegs:SEED` makes it (lockstep), with the MCAP
    log and its raw frames, without a log, and with the log but not overlapped.
 4. The bare engine: Chipmunk's own steps, timed one by one inside the numpy physics-only run,
@@ -40,11 +40,11 @@ import pymunk
 from controller.registry import build
 from sea_modules import ModuleGroup
 from sea_modules.bus import open_bus
-from sim.signals import POSITION
-from sim.inprocess import pair
-from sim.planar import PlanarBackend, random_board
-from sim.planar import world as world_module
-from sim.server import SimulatedModules
+from sim.module.signals import POSITION
+from sim.bus.inprocess import pair
+from sim.physics.planar import PlanarBackend, random_board
+from sim.physics.planar import world as world_module
+from sim.bus.server import SimulatedModules
 
 N, DT = 18, 0.01
 
@@ -52,7 +52,7 @@ N, DT = 18, 0.01
 def through_the_bus(seconds: float, seed: int, in_process: bool = False, overlap: bool = False
                     ) -> tuple[dict, list]:
     """`overlap` (in process only): each SYNC's physics runs while the host goes on
-    (sim.overlap); the physics is then not timed apart."""
+    (sim.bus.overlap); the physics is then not timed apart."""
     be = PlanarBackend(random_board(seed))
     physics = [0.0]
     real_step = be.step
@@ -66,7 +66,7 @@ def through_the_bus(seconds: float, seed: int, in_process: bool = False, overlap
         be.step = timed_step
     ctl = build("three-windows")
     commands = []
-    if in_process:  # the simulated modules answer in the sender's thread (sim.inprocess)
+    if in_process:  # the simulated modules answer in the sender's thread (sim.bus.inprocess)
         host, sim = pair(lambda end: SimulatedModules(end, "snake18", backend=be,
                                                       overlap=overlap))
         modules, bus = contextlib.nullcontext(), host
@@ -199,9 +199,9 @@ def main() -> None:
           f"cycle); physics {100 * bus['physics_share']:.0f} % of it (x"
           f"{bus['rtf_of_physics_in_this_run']:.1f} on its own)")
     i = result["through_the_in_process_bus"]
-    print(f"  through the in-process bus (sim.inprocess, the embedded simulator's): "
+    print(f"  through the in-process bus (sim.bus.inprocess, the embedded simulator's): "
           f"x{i['rtf']:.1f} real time ({i['cycle_us_mean']:.0f} us per cycle); physics "
-          f"{100 * i['physics_share']:.0f} % of it; overlapped (sim.overlap, the daemon's) "
+          f"{100 * i['physics_share']:.0f} % of it; overlapped (sim.bus.overlap, the daemon's) "
           f"x{result['through_the_in_process_bus_overlapped']['rtf']:.1f}")
     pn = result["physics_only_numpy_substeps"]
     print(f"  physics only, same commands: x{p['rtf']:.1f} real time ({p['step_us_mean']:.0f} us "

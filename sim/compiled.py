@@ -1,6 +1,8 @@
-"""Whether the compiled code runs: the substep loops (sim/planar/substeps.py,
-sim/mujoco/substeps.py), the firmware's SYNC (sim/firmware_kernel.py) and the motor model's
-end of a period and sensors (sim/motor.py), the ideal joints' period (sim/backend.py).
+"""Whether the compiled code runs: the substep loops (sim/physics/planar/substeps.py,
+sim/physics/mujoco/substeps.py), the firmware's SYNC (sim/module/firmware_kernel.py) and the motor
+model's
+end of a period and sensors (sim/module/motor.py), the ideal joints' period
+(sim/physics/backend.py).
 
 They are built by setup.py where a C compiler is found, and give the numpy loops' results bit
 for bit. SEA_SIM_NUMPY=1 in the environment runs the numpy loops instead, to compare the two

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .backend import PhysicsBackend
-from .pegs import planar
-from .robots import RobotSpec, ideal_backend
+from .physics.backend import PhysicsBackend
+from .world.pegs import planar
+from .world.robots import RobotSpec
+from .physics.backend import ideal_backend
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,7 @@ class WorldKind:
     about: str  # what it is, for help texts
     engine: str  # "ideal", "planar" (pymunk) or "mujoco"
     robots: tuple[str, ...]  # the robots it can hold
-    pushes: bool = False  # takes planar pushes (sim.planar.push)
+    pushes: bool = False  # takes planar pushes (sim.physics.planar.push)
 
 
 KINDS: dict[str, WorldKind] = {k.name: k for k in (
@@ -92,8 +93,8 @@ def build(spec: str, robot: RobotSpec, physics_dt: float = 0.001, **options) -> 
             raise ValueError(f"the ideal joints take no world options, not {sorted(options)}")
         return ideal_backend(robot, physics_dt)
     if k.engine == "planar":
-        from .planar import PlanarBackend
-        from .pegs import parse_board
+        from .physics.planar import PlanarBackend
+        from .world.pegs import parse_board
         return PlanarBackend(parse_board(spec), robot, physics_dt=physics_dt, **options)
     twin = planar(spec) is not None  # a peg world's 3-D twin takes the planar one's frictions
     allowed = {"initial_joints", "contact_time"} | (
@@ -104,9 +105,9 @@ def build(spec: str, robot: RobotSpec, physics_dt: float = 0.001, **options) -> 
                          f"{sorted(unknown)}")
     from dataclasses import replace
 
-    from .mujoco.backend import MujocoBackend
-    from .mujoco.scene import with_contacts
-    from .mujoco.worlds import parse_world_3d
+    from .physics.mujoco.backend import MujocoBackend
+    from .physics.mujoco.scene import with_contacts
+    from .physics.mujoco.worlds import parse_world_3d
     world = parse_world_3d(spec)
     physics = {"friction": options.pop("ground_friction", world.friction),
                "peg_friction": options.pop("peg_friction", world.peg_friction)}

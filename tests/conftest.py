@@ -29,7 +29,7 @@ def snake(channel):
     """18 simulated modules (lockstep, 100 Hz) and a ModuleGroup that has discovered them."""
     from sea_modules import ModuleGroup
     from sea_modules.bus import open_bus
-    from sim.server import SimulatedModules
+    from sim.bus.server import SimulatedModules
 
     bus = open_bus(channel)
     sim = SimulatedModules(bus, "snake18", rate=100.0).start()
@@ -76,7 +76,7 @@ def module_frames(monkeypatch):
     """`record()` returns a fresh list that gets every frame the in-process modules send from
     then on, as (arbitration id, data), but the heartbeats, which they time on the wall clock."""
     from sea_modules.protocol import HEARTBEAT
-    from sim import inprocess
+    from sim.bus import inprocess
     lists: list[list] = [[]]
     one, many = inprocess.HostEnd.answer, inprocess.HostEnd.answer_all
 

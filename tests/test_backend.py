@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from controller.linalg import expm_batch
-from sim.backend import IdealBackend, damped_joint_step
-from sim.signals import LIMP, POSITION
-from sim.robots import SNAKE18, ideal_backend
+from sim.physics.backend import IdealBackend, damped_joint_step
+from sim.module.signals import LIMP, POSITION
+from sim.world.robots import SNAKE18
+from sim.physics.backend import ideal_backend
 
 
 def hold(be: IdealBackend, target, *, speed=6.0, torque=7.0, mode=POSITION) -> None:

@@ -18,7 +18,7 @@ from hypothesis import given, settings, strategies as st
 from sea_modules import BusUnavailable, DriverError, ModuleGroup, open_bus, parse_bus_spec
 from sea_modules.cannelloni import CannelloniClient, CannelloniServer, PeerClosed
 from sea_modules.cannelloni.wire import WireError, decode, encode
-from sim.server import SimulatedModules
+from sim.bus.server import SimulatedModules
 from tools.cli import main
 from tools.logs.reader import read_messages
 

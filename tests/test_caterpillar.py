@@ -10,8 +10,8 @@ import numpy as np
 
 from controller.registry import build
 from sim import worlds
-from sim.robots import SNAKE18
-from sim.signals import POSITION
+from sim.world.robots import SNAKE18
+from sim.module.signals import POSITION
 from tools.cli import main
 
 

@@ -316,7 +316,7 @@ def test_daemon_and_simulator_in_separate_processes(hub, tmp_path):
     finally:
         sim.send_signal(signal.SIGINT)
         sim_out, _ = sim.communicate(timeout=30)
-    # the simulator's own summary: sim.progress over whole periods of --wave-period
+    # the simulator's own summary: sim.world.progress over whole periods of --wave-period
     served = json.loads(sim_out.strip().splitlines()[-1])
     assert served["world"] == "hex:0.25" and served["wave_period_s"] == 0.5
     assert served["cycles"] == int(served["simulated_time"] / 0.5 + 1e-9) >= 3

@@ -206,7 +206,7 @@ def test_reset_restores_power_on_configuration(snake):
 
 
 def test_a_silent_module_is_marked_missing(channel):
-    from sim.server import SimulatedModules
+    from sim.bus.server import SimulatedModules
 
     with open_bus(channel) as bus, SimulatedModules(bus, "snake18"):
         with ModuleGroup(channel, range(1, 20), feedback_timeout=0.25) as group:
@@ -319,9 +319,9 @@ def test_group_setpoints_latch_only_for_enabled_modules_and_keep_means_keep():
     (fresh, for the watchdog), KEEP leaves the previous one, a DISABLED module takes none, and
     a module that did not hear the frame is not touched."""
     from sea_modules.protocol import GROUP_POS
-    from sim.robots import ideal_backend
-    from sim.firmware import ModuleFirmware
-    from sim.robots import SNAKE18
+    from sim.physics.backend import ideal_backend
+    from sim.module.firmware import ModuleFirmware
+    from sim.world.robots import SNAKE18
     sent = []
     fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18), lambda fid, data: sent.append(fid))
     fw.boot(0.0, 0.0)
@@ -343,8 +343,8 @@ def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
     one batch: no FEEDBACK frame waits for the receiver thread to be woken."""
     import threading
 
-    from sim.inprocess import pair
-    from sim.server import SimulatedModules
+    from sim.bus.inprocess import pair
+    from sim.bus.server import SimulatedModules
     host, _ = pair(lambda end: SimulatedModules(end, "snake18", mode="lockstep"))
     where: list[str] = []
     with ModuleGroup(host, range(1, 19)) as group:
@@ -366,8 +366,9 @@ def test_a_renumbered_module_takes_the_setpoint_of_its_new_group_slot():
     """After ID_ASSIGN moves node 3 to node 20, GROUP_POS group 4 slot 3 (node 20) is its
     setpoint, and group 0 slot 2 (node 3) no longer is anyone's."""
     from sea_modules.protocol import GROUP_POS, ID_ASSIGN
-    from sim.robots import SNAKE18, ideal_backend
-    from sim.firmware import ModuleFirmware
+    from sim.world.robots import SNAKE18
+    from sim.physics.backend import ideal_backend
+    from sim.module.firmware import ModuleFirmware
     fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18), lambda fid, data: None)
     fw.boot(0.0, 0.0)
     keep = GROUP_POS.fields[0].keep
@@ -390,8 +391,9 @@ def test_heartbeats_due_together_are_the_frames_each_module_would_send():
     """`tick` encodes the heartbeats that fall due together in one numpy pass: the same frames,
     in the same order, as one HEARTBEAT.encode per module; a state HEARTBEAT cannot carry is
     still an error, not a wrong byte."""
-    from sim.robots import SNAKE18, ideal_backend
-    from sim.firmware import ModuleFirmware
+    from sim.world.robots import SNAKE18
+    from sim.physics.backend import ideal_backend
+    from sim.module.firmware import ModuleFirmware
     rng = np.random.default_rng(5)
     for trial in range(20):
         batch, single = [], []
@@ -419,8 +421,9 @@ def test_a_stuck_encoder_beside_an_infinite_motor_reading_trips_with_a_saturated
     there, where it used to raise OverflowError out of the firmware's SYNC."""
     import dataclasses
     from sea_modules.protocol import FAULT
-    from sim.robots import SNAKE18, ideal_backend
-    from sim.firmware import ModuleFirmware
+    from sim.world.robots import SNAKE18
+    from sim.physics.backend import ideal_backend
+    from sim.module.firmware import ModuleFirmware
     sent = []
     fw = ModuleFirmware(range(1, 19), ideal_backend(SNAKE18),
                         lambda fid, data: sent.append((fid, bytes(data))))

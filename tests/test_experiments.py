@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from controller.registry import build
-from sim.planar import PlanarBackend
-from sim.planar.chain import links
-from sim.pegs import free
-from sim.planar.push import Push
+from sim.physics.planar import PlanarBackend
+from sim.physics.planar.chain import links
+from sim.world.pegs import free
+from sim.physics.planar.push import Push
 from tools.cli import main
 from tools.daemon.session import Hooks, Session, run_session
 from tools.experiments import calibrate, fig10
@@ -34,7 +34,8 @@ def test_paired_permutation_exact_values():
 
 
 def test_the_chain_is_the_simulators_body():
-    """sim.planar.chain, which places the presses, matches the pymunk world posed the same way."""
+    """sim.physics.planar.chain, which places the presses, matches the pymunk world posed the same
+    way."""
     theta = build("three-windows", {"omega": 0.0}).reset(0.0)[0::2]
     be = PlanarBackend(free(), initial_joints=theta)
     assert np.allclose(be.world.joint_angles(), theta, atol=1e-12)
@@ -329,7 +330,7 @@ def test_a_pile_trial_ends_over_only_past_the_far_edge_between_its_sides():
 
 
 def test_the_piles_far_edge_is_past_every_rocks_corner():
-    from sim.mujoco.worlds import parse_world_3d
+    from sim.physics.mujoco.worlds import parse_world_3d
     from tools.experiments.fig7 import pile_box
     edge = pile_box("rocks:2200")[1]
     corners = []

@@ -1,4 +1,5 @@
-"""Fault injection in the simulated modules (sim/faults.py) and what the host does about it."""
+"""Fault injection in the simulated modules (sim/module/faults.py) and what the host does about
+it."""
 
 from __future__ import annotations
 
@@ -16,9 +17,9 @@ from sea_modules.bus import open_bus
 from sea_modules import ModuleGroup
 from sea_modules.protocol import HEARTBEAT, NMT, SYNC, FaultCode, Nmt, State
 from sea_modules.protocol.frames import FEEDBACK
-from sim.faults import Fault, parse_fault
-from sim.inprocess import pair
-from sim.server import SimulatedModules
+from sim.module.faults import Fault, parse_fault
+from sim.bus.inprocess import pair
+from sim.bus.server import SimulatedModules
 from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session
 from tools.cli.log import frames as log_frames
@@ -244,7 +245,7 @@ def test_sea_bus_monitor_decodes_the_bus_and_names_malformed_frames(capsys):
 def test_a_delayed_modules_frames_stay_in_order_when_the_delay_ends():
     """Frames sent after a delay window ends queue behind the ones still held: the module's
     frames leave in the order it sent them."""
-    from sim.faults import FaultInjector
+    from sim.module.faults import FaultInjector
     out = []
     inj = FaultInjector([Fault("delay", (5,), 0.015, 1.0, 1.03)],
                         lambda arb, data: out.append(data))

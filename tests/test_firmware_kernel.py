@@ -1,4 +1,5 @@
-"""The firmware's compiled per-SYNC arithmetic (sim/_firmware.c, sim/firmware_kernel.py) against
+"""The firmware's compiled per-SYNC arithmetic (sim/module/_firmware.c,
+sim/module/firmware_kernel.py) against
 its numpy reference, on random module states: the same bits where it answers, and where it
 does not (a trip, a NaN, a state out of range) it changes nothing and the numpy path takes
 over. Then whole runs: the simulated modules give the same frames with and without it."""
@@ -12,14 +13,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim import firmware_kernel
-from sim.faults import Fault
-from sim.firmware import ModuleFirmware
-from sim.robots import ideal_backend, robot
-from sim.signals import Sensors
+from sim.module import firmware_kernel
+from sim.module.faults import Fault
+from sim.module.firmware import ModuleFirmware
+from sim.world.robots import robot
+from sim.physics.backend import ideal_backend
+from sim.module.signals import Sensors
 
 pytestmark = pytest.mark.skipif(not firmware_kernel.available(),
-                                reason="sim/_firmware.c is not built (no C compiler at install) or SEA_SIM_NUMPY=1")
+                                reason="sim/module/_firmware.c is not built (no C compiler at install) or SEA_SIM_NUMPY=1")
 
 N = 18
 SPEC = robot("snake18")
@@ -168,9 +170,9 @@ def test_a_watchdog_trip_sends_the_same_frames_compiled_or_not(monkeypatch):
     (the numpy supervision, inside a compiled run, with its FAULT frames)."""
     from sea_modules import ModuleGroup
     from sea_modules.protocol import FAULT, HEARTBEAT
-    from sim.inprocess import pair
-    from sim.planar import PlanarBackend, random_board
-    from sim.server import SimulatedModules
+    from sim.bus.inprocess import pair
+    from sim.physics.planar import PlanarBackend, random_board
+    from sim.bus.server import SimulatedModules
 
     def frames(compiled: bool) -> list:
         monkeypatch.setattr(firmware_kernel, "available", lambda: compiled)

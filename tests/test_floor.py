@@ -1,5 +1,5 @@
 """The planar simulator's floor against an independent quasi-static model
-(sim.planar.quasistatic; docs/simulator.md, "The floor's drift").
+(sim.physics.planar.quasistatic; docs/simulator.md, "The floor's drift").
 
 Tolerance, fixed from the physics before this comparison: the quasi-static model leaves out
 inertia, whose share of the floor's forces is about a / (mu g), the modules' acceleration
@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from controller.registry import build
-from sim.signals import POSITION
-from sim.planar import chain, quasistatic
-from sim.planar.backend import PlanarBackend
-from sim.pegs import free
+from sim.module.signals import POSITION
+from sim.physics.planar import chain, quasistatic
+from sim.physics.planar.backend import PlanarBackend
+from sim.world.pegs import free
 
 N, DT = 18, 0.01
 TOLERANCE = 0.10

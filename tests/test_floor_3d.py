@@ -1,5 +1,6 @@
 """The 3-D floor (MuJoCo) against the quasi-static Coulomb model of the same body
-(sim.planar.quasistatic with the 3-D snake's links in the plane; docs/simulator.md, "The two
+(sim.physics.planar.quasistatic with the 3-D snake's links in the plane; docs/simulator.md, "The
+two
 engines' floors", issue 31).
 
 MuJoCo's contacts are soft: a constraint with a time constant (solref, 20 ms by default). On
@@ -24,9 +25,9 @@ pytest.importorskip("mujoco")
 
 from controller.registry import build  # noqa: E402
 from sim import worlds  # noqa: E402
-from sim.planar import chain, quasistatic  # noqa: E402
-from sim.robots import SNAKE18  # noqa: E402
-from sim.signals import POSITION  # noqa: E402
+from sim.physics.planar import chain, quasistatic  # noqa: E402
+from sim.world.robots import SNAKE18  # noqa: E402
+from sim.module.signals import POSITION  # noqa: E402
 
 N, DT, PERIOD = 18, 0.01, 2 * math.pi
 

@@ -16,10 +16,11 @@ from hypothesis import strategies as st
 from sea_modules import ModuleGroup
 from sea_modules.protocol import InvalidFrame
 from sea_modules.protocol.frames import FRAMES
-from sim.inprocess import pair
-from sim.robots import ideal_backend, robot
-from sim.firmware import ModuleFirmware
-from sim.server import SimulatedModules
+from sim.bus.inprocess import pair
+from sim.world.robots import robot
+from sim.physics.backend import ideal_backend
+from sim.module.firmware import ModuleFirmware
+from sim.bus.server import SimulatedModules
 
 N = 100_000  # random frames per property
 BATCH, EXAMPLES = 1000, 10  # and hypothesis's share, which shrinks a failure to its frame

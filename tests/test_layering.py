@@ -49,15 +49,15 @@ def test_the_packages_depend_only_downward():
 
 def test_the_rule_catches_a_forbidden_import(tmp_path):
     """The check itself can fail: a tree with one import of each forbidden kind."""
-    files = {"controller/a.py": "import numpy\nfrom sim.planar import world\n",
+    files = {"controller/a.py": "import numpy\nfrom sim.physics.planar import world\n",
              "sea_modules/b.py": "def f():\n    from tools.cli import main\n",
              "sim/c.py": "from sea_modules.protocol import FEEDBACK\nfrom sea_modules.bus import open_bus\n",
              "sim/d.py": "import controller.linalg\n",
-             "tools/e.py": "from sim.progress import measure\nfrom controller import registry\n"}
+             "tools/e.py": "from sim.world.progress import measure\nfrom controller import registry\n"}
     for name, text in files.items():
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_text(text)
-    assert violations(tmp_path) == ["controller/a.py:2 imports sim.planar",
+    assert violations(tmp_path) == ["controller/a.py:2 imports sim.physics.planar",
                                     "sea_modules/b.py:2 imports tools.cli",
                                     "sim/c.py:2 imports sea_modules.bus",
                                     "sim/d.py:1 imports controller.linalg"]

@@ -1,4 +1,5 @@
-"""The motor model's compiled end of a period and sensors (sim/_motor.c, sim/motor.py) against
+"""The motor model's compiled end of a period and sensors (sim/module/_motor.c,
+sim/module/motor.py) against
 its numpy path, on random motor states: the same bits. Then whole runs give the same frames and
 the same ground truth with it and without."""
 
@@ -12,10 +13,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim import motor
+from sim.module import motor
 
 pytestmark = [pytest.mark.skipif(motor._motor is None,
-                                 reason="sim/_motor.c is not built (no C compiler at install)"),
+                                 reason="sim/module/_motor.c is not built (no C compiler at install)"),
               pytest.mark.filterwarnings("ignore::RuntimeWarning")]  # inf and NaN drawn on purpose
 
 values = st.one_of(st.floats(-50.0, 50.0), st.floats(allow_nan=True, allow_infinity=True),
@@ -148,7 +149,7 @@ def test_whole_runs_are_the_same_with_the_kernel_and_without(world, module_frame
 def _ideal_run(seed: int, periods: int = 300) -> list[np.ndarray]:
     """An ideal backend (18 joints) under random servo commands, limits that bind, loads and
     limp spells: its state after every period."""
-    from sim.backend import IdealBackend
+    from sim.physics.backend import IdealBackend
     rng = np.random.default_rng(seed)
     n = 18
     b = IdealBackend(n, spring_k=rng.uniform(2.0, 40.0, n), inertia=rng.uniform(1e-4, 1e-3, n),
@@ -168,10 +169,11 @@ def _ideal_run(seed: int, periods: int = 300) -> list[np.ndarray]:
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_the_ideal_backends_compiled_period_is_numpys_bits(seed, monkeypatch):
-    """IdealBackend.step: the compiled substeps (sim/_motor.c ideal_period) and the numpy loop
+    """IdealBackend.step: the compiled substeps (sim/module/_motor.c ideal_period) and the numpy
+    loop
     give the same state after every period, through saturation, speed limits, loads and
     periods with limp joints (those the loop takes)."""
-    from sim import backend
+    from sim.physics import backend
     taken = []
     real = backend.IdealBackend._compiled_period
     monkeypatch.setattr(backend.IdealBackend, "_compiled_period",

@@ -12,14 +12,14 @@ import pytest
 
 from controller.registry import build
 from sea_modules import ModuleGroup
-from sim.inprocess import pair
-from sim.mujoco.backend import MujocoBackend
-from sim.mujoco import model as models
-from sim.mujoco.model import compile_model
-from sim.mujoco.worlds import parse_world_3d
-from sim.mujoco.snake_model import axes
-from sim.robots import SNAKE18
-from sim.server import SimulatedModules
+from sim.bus.inprocess import pair
+from sim.physics.mujoco.backend import MujocoBackend
+from sim.physics.mujoco import model as models
+from sim.physics.mujoco.model import compile_model
+from sim.physics.mujoco.worlds import parse_world_3d
+from sim.physics.mujoco.snake_model import axes
+from sim.world.robots import SNAKE18
+from sim.bus.server import SimulatedModules
 from tools.cli import main
 
 
@@ -48,7 +48,7 @@ def test_the_snake_model_follows_the_spec():
 def _slide_distance(heading_deg: float) -> float:
     """How far a module-sized box, set sliding at 1 m/s on the 3-D worlds' floor (the real
     scene spec, its options and friction), goes before it stops."""
-    from sim.mujoco.scene import GROUND_FRICTION, friction, scene
+    from sim.physics.mujoco.scene import GROUND_FRICTION, friction, scene
     spec = scene(parse_world_3d("flat"))
     box = spec.worldbody.add_body(name="box", pos=[0, 0, 0.0255])
     box.add_freejoint()
@@ -72,7 +72,7 @@ def test_the_3d_floor_resists_sliding_alike_in_every_direction():
     """Isotropic Coulomb friction: a sliding box stops in v^2 / (2 mu g) whatever its heading.
     MuJoCo's pyramidal cone failed this (mu / sqrt(2) at 45 degrees to the world's axes: 0.288
     m against 0.204 m); the elliptic cone passes (docs/simulator.md)."""
-    from sim.mujoco.scene import GROUND_FRICTION
+    from sim.physics.mujoco.scene import GROUND_FRICTION
     expected = 1.0 / (2 * GROUND_FRICTION * 9.81)
     for heading in (0.0, 22.5, 45.0, 135.0):
         assert _slide_distance(heading) == pytest.approx(expected, rel=0.01), heading
@@ -154,7 +154,7 @@ def test_the_daemon_drives_the_3d_snake_deterministically(tmp_path, capsys):
 
 
 def test_the_hexapod_model_and_its_rising_platform():
-    from sim.robots import HEXAPOD12
+    from sim.world.robots import HEXAPOD12
     model = compile_model(HEXAPOD12)
     assert model.nu == 12 and model.nsensor == 24
     for leg in range(6):
@@ -166,7 +166,7 @@ def test_the_hexapod_model_and_its_rising_platform():
     # platform under the left feet then rolls it towards the right
     stance = np.tile([0.5, -0.5], 6)
     be = MujocoBackend(parse_world_3d("platform:0.03:1"), HEXAPOD12, initial_joints=stance)
-    from sim.signals import POSITION
+    from sim.module.signals import POSITION
     ones = np.ones(12)
     be.command(np.full(12, POSITION), stance, 0 * ones, 6 * ones, 7 * ones)
     for _ in range(100):
@@ -180,7 +180,7 @@ def test_the_hexapod_model_and_its_rising_platform():
 
 
 def test_pictures_render_or_fall_back_to_a_projection(tmp_path, monkeypatch):
-    from sim.mujoco import render
+    from sim.physics.mujoco import render
     be = MujocoBackend(parse_world_3d("rock"))
     how = render.picture(be, tmp_path / "a.png", width=160, height=120)
     # MuJoCo's renderer where OpenGL works (PyOpenGL and EGL), the projection where not

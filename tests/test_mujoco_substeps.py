@@ -1,4 +1,5 @@
-"""The 3-D backend's substep loop: compiled (sim/mujoco/_substeps.c) and numpy give the same
+"""The 3-D backend's substep loop: compiled (sim/physics/mujoco/_substeps.c) and numpy give the
+same
 bits, for the snake on a rock pile and for the hexapod on its rising platform, through the
 motor model's branches (free servo, speed and torque limits, back-drive, limp)."""
 
@@ -8,9 +9,9 @@ import numpy as np
 import pytest
 
 from sim import worlds
-from sim.mujoco import substeps
-from sim.robots import HEXAPOD12, SNAKE18
-from sim.signals import LIMP, POSITION
+from sim.physics.mujoco import substeps
+from sim.world.robots import HEXAPOD12, SNAKE18
+from sim.module.signals import LIMP, POSITION
 
 
 def _run(compiled: bool, world: str, robot, seconds: float) -> np.ndarray:
@@ -42,7 +43,7 @@ needs_compiled = pytest.mark.skipif(not substeps.compiled_available(),
 
 def test_the_compiled_loop_is_built():
     assert substeps._substeps is not None, (
-        "sim/mujoco/_substeps.c was not compiled: pip install -e . needs a C compiler")
+        "sim/physics/mujoco/_substeps.c was not compiled: pip install -e . needs a C compiler")
     assert substeps.compiled_available(), "mj_step was not found in MuJoCo's library"
 
 

@@ -150,8 +150,8 @@ def test_the_gaits_run_is_the_same_when_the_world_cannot_be_read(monkeypatch):
     """A daemon run on the free floor, where the torques repeat and the unjamming turn starts,
     twice: as usual, then with every ground-truth reading of the simulated world raising and
     the host given no world at all. The setpoints are the same bit for bit."""
-    from sim.ground_truth import GroundTruth
-    from sim.planar import PlanarBackend
+    from sim.world.ground_truth import GroundTruth
+    from sim.physics.planar import PlanarBackend
     from tools.daemon import embedded
     from tools.daemon.embedded import Embedded
     from tools.daemon.session import Session, run_session

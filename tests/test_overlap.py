@@ -1,4 +1,5 @@
-"""The physics of a SYNC overlapping the host (sim/overlap.py, sim/worker.h): the same bits as
+"""The physics of a SYNC overlapping the host (sim/bus/overlap.py, sim/physics/worker.h): the same
+bits as
 the step taken in one piece, for the planar snake and the 3-D worlds, through the whole daemon;
 and the wrapper's guard, that nothing reads the backend while a period runs."""
 
@@ -9,11 +10,11 @@ import pytest
 
 from controller.registry import build
 from sim import worlds
-from sim.mujoco import substeps as mujoco_substeps
-from sim.overlap import Overlapped
-from sim.planar import substeps as planar_substeps
-from sim.robots import ROBOTS
-from sim.signals import POSITION
+from sim.physics.mujoco import substeps as mujoco_substeps
+from sim.bus.overlap import Overlapped
+from sim.physics.planar import substeps as planar_substeps
+from sim.world.robots import ROBOTS
+from sim.module.signals import POSITION
 from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session
 

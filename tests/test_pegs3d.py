@@ -13,9 +13,9 @@ pytest.importorskip("mujoco")
 pytest.importorskip("pymunk")
 
 from sim import worlds  # noqa: E402
-from sim.pegs import PEG_FRICTION, PegArray, front_half_outside, parse_board  # noqa: E402
-from sim.robots import SNAKE18  # noqa: E402
-from sim.signals import POSITION  # noqa: E402
+from sim.world.pegs import PEG_FRICTION, PegArray, front_half_outside, parse_board  # noqa: E402
+from sim.world.robots import SNAKE18  # noqa: E402
+from sim.module.signals import POSITION  # noqa: E402
 from tools.experiments import fig10, physics, sweep  # noqa: E402
 
 N = 18

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from controller.registry import build
-from sim.signals import POSITION
-from sim.planar import PegArray, PlanarBackend, Push, free, lattice, random_board
-from sim.pegs import parse_board as parse_world
+from sim.module.signals import POSITION
+from sim.physics.planar import PegArray, PlanarBackend, Push, free, lattice, random_board
+from sim.world.pegs import parse_board as parse_world
 
 BODY = 18 * 0.0639  # m
 N = 18
@@ -22,7 +22,7 @@ def enabled_over_the_bus(channel: str, backend: PlanarBackend):
     """18 simulated modules on `backend`, and an enabled ModuleGroup talking to them."""
     from sea_modules import ModuleGroup
     from sea_modules.bus import open_bus
-    from sim.server import SimulatedModules
+    from sim.bus.server import SimulatedModules
 
     # lockstep: simulated time waits for the host, so the host waits for every feedback
     with open_bus(channel) as bus, SimulatedModules(bus, "snake18", backend=backend), \
@@ -214,7 +214,7 @@ def test_pushes_are_checked():
 
 
 def test_pictures(tmp_path):
-    from sim.planar import render
+    from sim.physics.planar import render
 
     be = PlanarBackend(lattice(0.25, "hex"), record_every=50)
     drive(be, 6.0)

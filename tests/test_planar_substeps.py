@@ -1,4 +1,5 @@
-"""The planar snake's substep loop: compiled (sim/planar/_substeps.c) and numpy give the same
+"""The planar snake's substep loop: compiled (sim/physics/planar/_substeps.c) and numpy give the
+same
 bits, over a run that goes through every branch of the motor model (free servo, speed limit,
 torque limit, back-drive, limp) among pegs, and with pushes (which go the numpy way)."""
 
@@ -7,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.planar import PlanarBackend, Push, lattice, random_board
-from sim.planar import substeps
-from sim.signals import LIMP, POSITION
+from sim.physics.planar import PlanarBackend, Push, lattice, random_board
+from sim.physics.planar import substeps
+from sim.module.signals import LIMP, POSITION
 
 N = 18
 
@@ -51,7 +52,7 @@ def test_the_compiled_loop_is_built():
     """setup.py builds it wherever a C compiler is (as in CI); without it the numpy loop runs,
     slower, so an install that silently lost it should not pass unnoticed."""
     assert substeps._substeps is not None, (
-        "sim/planar/_substeps.c was not compiled: pip install -e . needs a C compiler "
+        "sim/physics/planar/_substeps.c was not compiled: pip install -e . needs a C compiler "
         "(the numpy loop still runs, about four times slower)")
 
 

@@ -1,4 +1,4 @@
-"""The progress metric (sim.progress): the body's own oscillation is not travel, a snake that
+"""The progress metric (sim.world.progress): the body's own oscillation is not travel, a snake that
 goes nowhere scores as stalled, and one that moves straight scores its true distance."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from controller.registry import build
-from sim.progress import STALL_FRACTION, describe, measure, wave_period
+from sim.world.progress import STALL_FRACTION, describe, measure, wave_period
 from tools.daemon.session import Session, run_session
 
 P = 2 * math.pi  # omega = 1

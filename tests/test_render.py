@@ -1,6 +1,6 @@
 """Pictures that show what the numbers say (issue 32, items 17 and 18): `sea log render` marks
 the head in every moment, the start pose, and the centre of mass once a wave period, the very
-points sim.progress measures between; `sea demo --goal` marks the goal, stops the run there
+points sim.world.progress measures between; `sea demo --goal` marks the goal, stops the run there
 and says when it was reached."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.progress import wave_period  # noqa: E402
+from sim.world.progress import wave_period  # noqa: E402
 from tools.cli import main  # noqa: E402
 from tools.logs import render  # noqa: E402
 from tools.logs.reader import read_messages, read_metadata  # noqa: E402

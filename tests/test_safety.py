@@ -18,8 +18,8 @@ from controller.registry import build
 from sea_modules.bus import open_bus
 from sea_modules import ModuleGroup
 from sea_modules.protocol import State, Status
-from sim.inprocess import pair
-from sim.server import SimulatedModules
+from sim.bus.inprocess import pair
+from sim.bus.server import SimulatedModules
 from tools.cli import main
 from tools.daemon.embedded import Embedded
 from tools.daemon.session import Session, run_session

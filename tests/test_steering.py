@@ -167,8 +167,8 @@ def _displacement(log: Path) -> np.ndarray:
 def _turning_of_a_bent_body(kappa: float) -> float:
     """Which way a body bent by kappa on every in-plane joint curves, traversed head first
     (the way it travels): the planar world posed at those angles, its modules' turning."""
-    from sim.planar import PegArray
-    from sim.planar.world import PlanarWorld
+    from sim.physics.planar import PegArray
+    from sim.physics.planar.world import PlanarWorld
     world = PlanarWorld(PegArray(np.zeros((0, 2)), 0.01, "none"))
     world.pose(np.full(9, kappa))
     m = world.module_positions()[::-1]  # tail to head: the way the body moves along itself

@@ -9,9 +9,9 @@ import sys
 import pytest
 
 from sim import worlds
-from sim.backend import IdealBackend
-from sim.ground_truth import GroundTruth
-from sim.robots import HEXAPOD12, SNAKE18
+from sim.physics.backend import IdealBackend
+from sim.world.ground_truth import GroundTruth
+from sim.world.robots import HEXAPOD12, SNAKE18
 
 
 def test_every_kind_parses_and_says_what_it_holds():

@@ -9,7 +9,7 @@ import sys
 import traceback
 
 # MuJoCo picks its GL back-end when first imported: headless offscreen pictures of the 3-D
-# worlds (sim/mujoco/render.py) need EGL, unless the user chose another
+# worlds (sim/physics/mujoco/render.py) need EGL, unless the user chose another
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .. import version

@@ -32,7 +32,7 @@ from controller.interface import Controller
 from controller.registry import available, build, from_table, parse_toml
 from sea_modules.protocol.registers import register as find_register
 from sim import worlds
-from sim.progress import describe
+from sim.world.progress import describe
 
 from controller.steering import limits_from_table
 
@@ -209,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     if args.fault and not args.sim:
         raise ValueError("--fault is for the embedded simulator (--sim); `sea sim --fault` "
                          "injects faults in simulated modules on a bus")
-    from sim.faults import parse_fault
+    from sim.module.faults import parse_fault
     faults = [parse_fault(text) for text in args.fault]
     controller, file_registers, steering = load_controller(args.controller, args.robot)
     if args.log:

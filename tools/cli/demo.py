@@ -3,7 +3,7 @@ with directional compliance and a proprioceptive unjamming turn, docs/controller
 embedded simulated snake through a random peg board, over CAN, in lockstep, until the front
 half of the body has left the pegs (the paper's end of a trial, section VI) or 120 s have
 passed. It prints whether the snake got through, where and how fast, its progress
-(sim.progress) and loop statistics, and writes the run to `demo.mcap`, a picture of the run
+(sim.world.progress) and loop statistics, and writes the run to `demo.mcap`, a picture of the run
 (`demo.png`, four moments seen from above) and the shape parameters over time
 (`demo-shape.png`, sigma_d and F_sigma, as in the paper's Fig. 5).
 

@@ -23,7 +23,7 @@ from collections import defaultdict
 import numpy as np
 
 from sea_modules.busload import frame_bits
-from sim.progress import period_samples, wave_period
+from sim.world.progress import period_samples, wave_period
 
 from ..logs.reader import check_whole, checked_log, read_messages, read_metadata
 from ..logs.recover import recover
@@ -260,7 +260,7 @@ def render_log(file: str, output: str, view: str | None = None, every: int = 5,
 
 
 def _com_samples(world: list, run: dict):
-    """The centre of mass at the ramp's end and once a wave period after (sim.progress's
+    """The centre of mass at the ramp's end and once a wave period after (sim.world.progress's
     samples), and their times; (None, None) without a travelling wave."""
     period = wave_period(float(run.get("omega", 0.0)))
     if period is None or len(world) < 2:

@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 from collections import Counter, defaultdict
 
-from sim.progress import describe, measure, wave_period
-from sim.robots import ROBOTS
+from sim.world.progress import describe, measure, wave_period
+from sim.world.robots import ROBOTS
 
 from ..daemon.loop import ENDINGS
 from ..daemon.stats import LoopStats
@@ -150,7 +150,7 @@ def _range(name: str, v: list) -> str:
 
 
 def log_progress(t: list, com: list, run: dict) -> dict | None:
-    """sim.progress's figures from the logged centre of mass (the daemon's summary computes
+    """sim.world.progress's figures from the logged centre of mass (the daemon's summary computes
     the same from the simulator's samples), or None without a world or a travelling wave."""
     period = wave_period(float(run.get("omega", 0.0)))
     if not com or period is None or run.get("robot") not in ROBOTS:

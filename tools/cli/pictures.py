@@ -10,7 +10,7 @@ from .bar import frame_bar, wanted
 def write_pictures(out: str, pegs, frames: list, prog: str) -> None:
     """A GIF of `frames` (saying so first, with a bar on a terminal: a long run's GIF takes
     minutes), or a PNG strip."""
-    from sim.planar import render
+    from sim.physics.planar import render
     if not out.endswith(".gif"):
         render.strip(out, pegs, frames)
         print(f"sea {prog}: wrote {out}", flush=True)

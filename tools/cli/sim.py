@@ -12,11 +12,11 @@ import threading
 from sea_modules.bus import open_bus
 from sea_modules.cannelloni import CannelloniServer, PeerClosed
 from sea_modules.protocol import MAX_NODE
-from sim.faults import parse_fault
+from sim.module.faults import parse_fault
 from sim import worlds
-from sim.progress import describe
-from sim.robots import ROBOTS
-from sim.server import MODES, SimulatedModules
+from sim.world.progress import describe
+from sim.world.robots import ROBOTS
+from sim.bus.server import MODES, SimulatedModules
 
 from ..daemon.embedded import standing_pose
 from ..logs.live_view import live_banner
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "repeatable")
     p.add_argument("--fault", action="append", default=[],
                    metavar="KIND:NODES[:VALUE][@START[-END]]",
-                   help="inject a fault (sim/faults.py, docs/safety.md): drop, duplicate, corrupt, "
+                   help="inject a fault (sim/module/faults.py, docs/safety.md): drop, duplicate, corrupt, "
                         "nosync (VALUE a probability), delay, latesync (VALUE in s), spike "
                         "(VALUE in N m), silent, busoff, stuck, reboot; e.g. drop:3:0.1@2-5, "
                         "reboot:7@4, delay:2:0.015@1-2; repeatable")
@@ -80,7 +80,7 @@ def _stance(robot: str):
 
 def parse_push(text: str):
     """`LINK:FX,FY:START-END[:world|:link]` -> Push."""
-    from sim.planar.push import Push
+    from sim.physics.planar.push import Push
     try:
         parts = text.split(":")
         frame = parts.pop() if len(parts) == 4 else "world"
@@ -209,7 +209,7 @@ def _summary(args: argparse.Namespace, sim: SimulatedModules, backend) -> dict:
     summary.update(backend.progress(args.wave_period, args.measure_from).as_dict())
     if worlds.is_3d(args.world):
         if args.snapshot:
-            from sim.mujoco.render import picture
+            from sim.physics.mujoco.render import picture
             how = picture(backend, args.snapshot)
             print(f"sea sim: snapshot {args.snapshot} ({how})", flush=True)
     else:
@@ -223,7 +223,7 @@ def pictures(backend, args: argparse.Namespace) -> None:
     """Write --snapshot and --record, if asked."""
     import numpy as np
 
-    from sim.planar import render
+    from sim.physics.planar import render
     path = np.asarray(backend.path)
     if args.snapshot:
         render.snapshot(args.snapshot, backend.world.pegs, backend.frame(), path)

@@ -1,5 +1,5 @@
 """The embedded simulator of `sea control --sim WORLD`: the robot's simulated modules on an
-in-process bus (`sim.inprocess`), answering in the loop's own thread, one control period of
+in-process bus (`sim.bus.inprocess`), answering in the loop's own thread, one control period of
 physics per SYNC (paced by the loop's deadlines when --realtime)."""
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ import numpy as np
 
 from controller.interface import Controller
 from sim import worlds
-from sim.ground_truth import GroundTruth
-from sim.inprocess import pair
-from sim.robots import ROBOTS
-from sim.server import SimulatedModules
+from sim.world.ground_truth import GroundTruth
+from sim.bus.inprocess import pair
+from sim.world.robots import ROBOTS
+from sim.bus.server import SimulatedModules
 
 
 def standing_pose(robot: str, controller: Controller) -> np.ndarray | None:
@@ -27,17 +27,18 @@ def standing_pose(robot: str, controller: Controller) -> np.ndarray | None:
 class Embedded:
     """The embedded simulator a session runs on: the world spec (sim.worlds), and what the run
     puts in it. `running` is an embedded simulator that outlives the session instead, as
-    (host end, SimulatedModules) from sim.inprocess.pair: a host restart against the same
+    (host end, SimulatedModules) from sim.bus.inprocess.pair: a host restart against the same
     modules (bench/soak.py, the e-stop tests)."""
 
     world: str
-    pushes: list = field(default_factory=list)  # sim.planar.Push, on a planar world
+    pushes: list = field(default_factory=list)  # sim.physics.planar.Push, on a planar world
     options: dict = field(default_factory=dict)  # to the world's backend: ground_friction,
     #   initial_joints, ...
-    faults: list = field(default_factory=list)  # sim.faults.Fault, in the modules
+    faults: list = field(default_factory=list)  # sim.module.faults.Fault, in the modules
     fault_seed: int = 0
     running: tuple | None = None
-    overlap: bool = True  # a SYNC's physics runs while the loop goes on (sim.overlap): the same
+    overlap: bool = True  # a SYNC's physics runs while the loop goes on (sim.bus.overlap): the
+    #   same
     #   numbers, on a second core; the faster path of the daemon's run in every world family
     #   (docs/simulator.md, "Speed": bench/overlap_pairs.py)
 
@@ -65,7 +66,7 @@ def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate:
 
 
 def _ground_truth(modules: SimulatedModules):
-    """The modules' backend as the host may read it (sim.overlap), if it has a world."""
+    """The modules' backend as the host may read it (sim.bus.overlap), if it has a world."""
     backend = modules.backend
     inner = getattr(backend, "inner", backend)
     return backend if isinstance(inner, GroundTruth) else None

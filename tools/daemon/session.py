@@ -22,7 +22,7 @@ from sea_modules import ModuleGroup
 from sea_modules.bus import open_bus
 from sea_modules.driver import ConfigError, DiscoveryError, DriverError, StateError
 from sea_modules.protocol import ConfigStatus, State
-from sim.progress import wave_period
+from sim.world.progress import wave_period
 
 from ..logs.live_view import live_banner
 from ..logs.run_log import McapLog
@@ -283,7 +283,7 @@ class Ending:
     def path_len(self) -> int:
         """The centre-of-mass samples at the end of the last control cycle: those the world
         had taken by its clock then (a backend samples at every step; reading its clock does
-        not wait for a step under way, sim.overlap, as reading its path would)."""
+        not wait for a step under way, sim.bus.overlap, as reading its path would)."""
         if self.backend is None:
             return 1
         return bisect.bisect_right(self.backend.times, self._world_time)
@@ -365,7 +365,8 @@ def _summary(s: Session, controller, result: LoopResult, wall: float, backend,
 
 def _movement(backend, controller, ramp: float, samples: int | None = None) -> dict:
     """Section VI's figures for the ground truth's first `samples` centre-of-mass samples
-    (sim.progress: the path sampled once per nominal wave period from the end of the ramp-in),
+    (sim.world.progress: the path sampled once per nominal wave period from the end of the
+    ramp-in),
     or only the net displacement for a static shape."""
     period = wave_period(getattr(controller, "omega", 0.0))
     if period is None:

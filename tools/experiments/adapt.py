@@ -4,7 +4,7 @@ controller without it, on Fig. 10's boards.
 Each controller of CONTROLLERS runs as fig10 runs it (its friction offset, 120 s on
 `pegs:1100+i`, the same ends), once as it is and once with `controller.steering.Adapt`: A0
 follows the running mean of sigma_d's amplitudes with time constant TAU, within [LOW, HIGH].
-Reported per board: progress per wave cycle (sim.progress: forward, whole periods), the
+Reported per board: progress per wave cycle (sim.world.progress: forward, whole periods), the
 final A0, and the paired difference with its two-sided permutation p (docs/experiments.md's
 statistics).
 """

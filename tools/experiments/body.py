@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.planar.chain import link_lengths, links
-from sim.planar.push import Push
-from sim.robots import SNAKE18, RobotSpec
+from sim.physics.planar.chain import link_lengths, links
+from sim.physics.planar.push import Push
+from sim.world.robots import SNAKE18, RobotSpec
 
 
 def lateral_offsets(joint_angles: np.ndarray, spec: RobotSpec = SNAKE18):

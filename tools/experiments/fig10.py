@@ -11,9 +11,9 @@ A trial ends as the paper's did, when the front half of the robot leaves the con
 the pegs ("through", past the far side or a side), or at 120 s; or when the centre of mass
 crosses back over the entry edge, or the front half leaves the hull back past the first pegs
 ("backed out": the body is off the board behind it). A trial that runs its time is "stalled"
-if its last periods went nowhere (sim.progress), otherwise "timed out".
+if its last periods went nowhere (sim.world.progress), otherwise "timed out".
 
-Metrics, from sim.progress (the centre of mass's path sampled once per nominal wave period
+Metrics, from sim.world.progress (the centre of mass's path sampled once per nominal wave period
 from the end of the ramp-in, whole periods only):
 - progress: the displacement along the entry direction, through the pegs; per cycle it is the
   figure the paired comparisons use (higher is better, negative is backwards);
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from sea_modules.protocol.registers import register
-from sim.pegs import ENTRY_X, front_half_outside
+from sim.world.pegs import ENTRY_X, front_half_outside
 
 from ..logs.reader import read_messages
 from . import physics

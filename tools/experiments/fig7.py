@@ -2,7 +2,7 @@
 
 `torsional-windows` with omega = 1 (three twisting windows, phi_k compliant), the same shape
 held (`compliant = []`) and the open-loop `serpenoid`, each on the seeded rock piles
-`rocks:SEED+i` (the same piles for all), for up to 60 s. Reported, from sim.progress (the
+`rocks:SEED+i` (the same piles for all), for up to 60 s. Reported, from sim.world.progress (the
 centre of mass in the floor's plane, sampled once per nominal wave period from the end of the
 ramp-in, whole periods only): forward progress into the pile (along +x), the stalled rate
 (the last periods went nowhere), and cycles per metre over the period-sampled path, with
@@ -44,7 +44,7 @@ def names(opts) -> list[str]:
 def pile_box(world: str) -> tuple[float, float, float, float]:
     """(x_min, x_max, y_min, y_max) that the pile's rocks reach: each rock's centre plus or
     minus its half-diagonal (`Rock.reach`). x_max is the far edge."""
-    from sim.mujoco.worlds import parse_world_3d
+    from sim.physics.mujoco.worlds import parse_world_3d
     rocks = parse_world_3d(world).rocks
     return (min(r.centre[0] - r.reach for r in rocks), max(r.centre[0] + r.reach for r in rocks),
             min(r.centre[1] - r.reach for r in rocks), max(r.centre[1] + r.reach for r in rocks))
@@ -114,7 +114,7 @@ def _pose(backend) -> tuple[float, float, float, float]:
 def pile_extent(seeds) -> tuple[float, float]:
     """The piles' mean length from the front half's last module at the start (half a body
     length behind the head, which lies at x = 0) to the far edge, and their mean half-width."""
-    from sim.robots import SNAKE18
+    from sim.world.robots import SNAKE18
     boxes = [pile_box(f"rocks:{s}") for s in seeds]
     return (float(np.mean([b[1] for b in boxes])) + SNAKE18.body_length / 2,
             float(np.mean([(b[3] - b[2]) / 2 for b in boxes])))

@@ -13,7 +13,7 @@ The heading is the body's axis: the circular mean of its segments' directions (t
 in the floor's plane. A gait's own oscillation swings that axis once a period (the caterpillar's
 sway, at half the wave's frequency, once every two), so the axis and the centre of mass are
 averaged over windows of two nominal wave periods from the end of the ramp-in, whole windows
-only, as sim.progress samples once a period.
+only, as sim.world.progress samples once a period.
 """
 
 from __future__ import annotations

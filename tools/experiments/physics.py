@@ -1,11 +1,11 @@
 """Which engine a peg experiment runs in (issue 31): the planar world (pymunk), the default, or
 its 3-D twin (MuJoCo), which holds the same pegs from the same generator and seed
-(sim.pegs). fig10, sweep and goal take `--physics`, and with mujoco `--contact-time`, the 3-D
-contacts' softness (sim.mujoco.scene.CONTACT_TIME); their results record both."""
+(sim.world.pegs). fig10, sweep and goal take `--physics`, and with mujoco `--contact-time`, the 3-D
+contacts' softness (sim.physics.mujoco.scene.CONTACT_TIME); their results record both."""
 
 from __future__ import annotations
 
-from sim import pegs
+from sim.world import pegs
 
 PHYSICS = ("planar", "mujoco")
 

@@ -26,11 +26,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.registry import build
-from sim.faults import Fault
-from sim.inprocess import pair
+from sim.module.faults import Fault
+from sim.bus.inprocess import pair
 from sim import worlds
-from sim.robots import ROBOTS
-from sim.server import SimulatedModules
+from sim.world.robots import ROBOTS
+from sim.bus.server import SimulatedModules
 
 from ..daemon.embedded import Embedded
 from ..daemon.loop import ENDINGS

@@ -18,7 +18,8 @@ A grid is a TOML file (`--grid FILE`) or command-line options (`--axis`, `--cont
 
 The axes (AXES): the random board's mean peg spacing and its pegs' radius, and the
 sleeve-to-peg and ground Coulomb friction. A trial's metrics are fig10's, from
-sim.progress. Each row records the physics it ran in (`param.physics`). The friction offset F_offset of the compliant controllers is fig10's calibrated
+sim.world.progress. Each row records the physics it ran in (`param.physics`). The friction offset
+F_offset of the compliant controllers is fig10's calibrated
 one, scaled with the ground's friction where that is an axis: the offset stands for the ground's
 Coulomb drag on the shape, which is proportional to the coefficient.
 """
@@ -33,8 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller.registry import describe
-from sim.pegs import PEG_RADIUS, SPACING
-from sim.planar.world import GROUND_FRICTION
+from sim.world.pegs import PEG_RADIUS, SPACING
+from sim.physics.planar.world import GROUND_FRICTION
 
 from . import physics
 from .calibrate import load_offsets

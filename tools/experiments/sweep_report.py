@@ -3,7 +3,7 @@ alone (DIR/results.csv, and DIR/grid.toml for the axes' order).
 
 Per cell of the grid and per controller, on the boards where both it and the open-loop
 serpenoid ran:
-- the open loop's stall fraction (the share of its trials that stalled, sim.progress);
+- the open loop's stall fraction (the share of its trials that stalled, sim.world.progress);
 - each controller's cycles per metre over the open loop's on the same board (section VI's
   metric, fewer is better: 0.8 means it needed a fifth fewer cycles to cover a metre), as the
   median of the per-board ratios; and the sign-flip permutation test of the mean log ratio

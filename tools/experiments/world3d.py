@@ -24,7 +24,7 @@ def run_3d(controller: str, constants: dict, world: str, duration: float, log: P
         if sample is not None:
             samples.append(sample(backend))
         if picture_at is not None and not pictures and backend.time >= picture_at:
-            from sim.mujoco.render import picture
+            from sim.physics.mujoco.render import picture
             pictures.append(picture(backend, log.with_suffix(".png"), **(view or {})))
         return until(backend) if until is not None else None
 

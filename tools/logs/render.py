@@ -6,7 +6,7 @@ machine without Foxglove. One renderer for every world: the planar ones seen fro
 The scene is rebuilt as Foxglove does: each update replaces the entities it names (by id), so
 the pegs and rocks sent once a second stay between their repeats. Over it (`Overlay`): the head
 (module 1) marked in every panel, the start pose, the centre of mass once a wave period (the
-points sim.progress measures between), and a goal with its reach where there is one.
+points sim.world.progress measures between), and a goal with its reach where there is one.
 """
 
 from __future__ import annotations

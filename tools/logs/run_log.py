@@ -96,7 +96,7 @@ class McapLog:
         self._put((CLOCK, time.time_ns() if start_ns is None else int(start_ns), None))
 
     def add_scenery(self, scenery: dict, peak_torque: float) -> None:
-        """The world's solids (sim.solids.Scenery.as_dict()): `/world` messages that carry
+        """The world's solids (sim.world.solids.Scenery.as_dict()): `/world` messages that carry
         their poses ("poses") then draw `/scene`, `/tf` and `/com` too."""
         self._put((SCENERY, float(peak_torque), scenery))
 

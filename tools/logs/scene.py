@@ -1,6 +1,6 @@
 """A run's world as Foxglove's well-known messages: `/scene` (`foxglove.SceneUpdate`), `/tf`
 (`foxglove.FrameTransforms`) and `/com` (`foxglove.PoseInFrame`), built by the log writer from
-the simulator's solids (sim/solids.py: plain data) and the `/world` samples' poses.
+the simulator's solids (sim/world/solids.py: plain data) and the `/world` samples' poses.
 
 `/scene` holds:
 - one entity per module, `module N`, its solids coloured by the module's joint torque (blue at

@@ -10,7 +10,7 @@ WORLD_RATE = 10.0  # Hz: the world's samples in a log (and the live scene's fram
 
 
 def world_message(backend, phase: str = "run") -> dict:
-    """One `/world` sample of a simulated world now (sim.ground_truth.GroundTruth)."""
+    """One `/world` sample of a simulated world now (sim.world.ground_truth.GroundTruth)."""
     world = {"modules": backend.module_positions().round(5).tolist(),
              "com": backend.centre_of_mass().round(5).tolist(), "phase": phase}
     if hasattr(backend, "solid_poses"):  # for /scene (the writer takes them out of /world)
