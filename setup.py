@@ -5,7 +5,8 @@ arithmetic, three C calls instead of some sixty numpy calls on arrays of 18:
   contacts);
 - sim/physics/mujoco/_substeps.c: the 3-D worlds (the motors, the actuators, mj_step);
 - sim/module/_firmware.c: supervision, FEEDBACK encoding and servo commands
-  (sim/module/firmware_kernel.py);
+  (sim/module/firmware_kernel.py), with the protocol's numbers and layouts from the frame
+  table's generated header (sea_modules/sea_protocol.h);
 - sim/module/_motor.c: the motor model's end of a period and its sensors (sim/module/motor.py),
   and the
   ideal joints' period (sim/physics/backend.py).
@@ -30,7 +31,9 @@ setup(ext_modules=[
               optional=True)
     for engine in ("planar", "mujoco")
 ] + [
-    Extension(f"sim.module.{name}", [f"sim/module/{name}.c"], include_dirs=["sim/module"],
-              depends=["sim/module/motor.h"], extra_compile_args=FLAGS, optional=True)
+    Extension(f"sim.module.{name}", [f"sim/module/{name}.c"],
+              include_dirs=["sim/module", "sea_modules"],
+              depends=["sim/module/motor.h", "sea_modules/sea_protocol.h"],
+              extra_compile_args=FLAGS, optional=True)
     for name in ("_firmware", "_motor")
 ])

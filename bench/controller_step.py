@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from controller.observation import Observation
 from controller.registry import build
 
 
@@ -127,7 +128,8 @@ def measure(steps: int) -> dict:
                     else None)
         ctl.reset()
         taus = list(rng.normal(0, 0.3, (steps, ctl.n_joints)))
-        result["library"][name], out = timed(ctl.step, taus, dt)
+        observed = [Observation.of_torque(tau) for tau in taus]  # the loop hands these
+        result["library"][name], out = timed(ctl.step, observed, dt)
         plain = {"nine-windows": PlainNineWindows, "hexapod-anti-compliant": PlainHexapod}.get(name)
         if plain is None:
             continue

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from controller.registry import build
+from controller.observation import Observation
 from sim import worlds
 from sim.world.robots import SNAKE18
 from sim.module.signals import POSITION
@@ -55,7 +56,7 @@ def run(settings: dict, seconds: float, world: str
         t0 = time.perf_counter()
         be.step(DT)
         wall += time.perf_counter() - t0
-        theta = ctl.step(np.zeros(N), DT)
+        theta = ctl.step(Observation.of_torque(np.zeros(N)), DT)
         total, vertical = 0.0, 0.0
         for i in range(be.data.ncon):
             mujoco.mj_contactForce(be.model, be.data, i, contact)

@@ -28,13 +28,21 @@ FAMILIES = {"planar": ("pegs:1", "snake18", "three-windows"),
             "mujoco hexapod": ("platform", "hexapod12", "hexapod-level")}
 
 
-def run(world: str, robot: str, controller: str, seconds: float, overlap: bool) -> float:
-    """One daemon run's real-time factor."""
+def daemon_summary(world: str, robot: str, controller: str, seconds: float, *,
+                   overlap: bool = True, imu_divider: int = 1) -> dict:
+    """One daemon run's summary, its log written (and thrown away) as the daemon writes it."""
     with tempfile.TemporaryDirectory() as folder:
         s = run_session(Session(build(controller), robot=robot, duration=seconds, ramp=2.0,
                                 sim=Embedded(world, overlap=overlap),
-                                log=f"{folder}/run.mcap"))
+                                log=f"{folder}/run.mcap", imu_divider=imu_divider))
     assert s["exit"] == 0, s["reason"]
+    return s
+
+
+def run(world: str, robot: str, controller: str, seconds: float, overlap: bool) -> float:
+    """One daemon run's real-time factor (the IMU frames off: their still second before the
+    run would count in the wall time, not the run's; bench/imu_cost.py measures them)."""
+    s = daemon_summary(world, robot, controller, seconds, overlap=overlap, imu_divider=0)
     return s["simulated_or_run_time_s"] / s["wall_s"]
 
 

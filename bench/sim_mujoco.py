@@ -35,6 +35,7 @@ import mujoco
 import numpy as np
 
 from controller.registry import build
+from controller.observation import Observation
 from sea_modules import ModuleGroup
 from sim.module.signals import POSITION
 from sim.bus.inprocess import pair
@@ -80,7 +81,7 @@ def through_the_bus(seconds: float, world: str, robot: str = "snake18",
         for _ in range(cycles):
             commands.append(theta.copy())
             fb = group.cycle(theta)
-            theta = ctl.step(-fb.torque, DT)
+            theta = ctl.step(Observation.of_torque(-fb.torque), DT)
         wall = time.perf_counter() - t0
     host.shutdown()
     return {"simulated_s": cycles * DT, "wall_s": wall, "rtf": cycles * DT / wall,

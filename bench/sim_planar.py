@@ -38,6 +38,7 @@ import numpy as np
 import pymunk
 
 from controller.registry import build
+from controller.observation import Observation
 from sea_modules import ModuleGroup
 from sea_modules.bus import open_bus
 from sim.module.signals import POSITION
@@ -86,7 +87,7 @@ def through_the_bus(seconds: float, seed: int, in_process: bool = False, overlap
             cmd = min(1.0, k / 300) * theta
             commands.append(cmd)
             fb = group.cycle(cmd)
-            theta = ctl.step(-fb.torque, DT)
+            theta = ctl.step(Observation.of_torque(-fb.torque), DT)
         wall = time.perf_counter() - t0
     if in_process:
         host.shutdown()

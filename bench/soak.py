@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tools.daemon.loop import default_lost_after
+from tools.daemon.config import default_lost_after
 from tools.daemon.session import default_watchdog_ms
 from tools.experiments.soak import soak
 

@@ -6,11 +6,14 @@
   anti-compliance.
 - `controller.cpg`: the CPG baselines of section VI.
 - `controller.registry`: the compared controllers by name, from TOML constants.
-- `ShapeController` / `CPGController`: one `step(tau_ext, dt) -> theta_d` for the control loop.
+- `ShapeController` / `CPGController`: one `step(obs, dt) -> theta_d` for the control loop, on
+  an `Observation` (controller.observation); both read its joint torques alone (torque-only).
+- `controller.estimation`: where the body points, from the modules' IMUs and joint angles.
 """
 
 from .cpg import CPGController
 from .interface import Controller
+from .observation import Observation
 from .shape_controller import ShapeController
 
-__all__ = ["CPGController", "Controller", "ShapeController"]
+__all__ = ["CPGController", "Controller", "Observation", "ShapeController"]

@@ -6,8 +6,8 @@ mode, from joint torques alone (docs/controller.md, "The obstacle-aided gait").
     kappa_u <- Unjam(tau_ext, t)                               (controller.unjam)
     theta_d = h(sigma_d, t) + kappa_u on the in-plane joints   (eqs. 11, 13)
 
-Everything it reads is what the control loop hands every controller: the external joint
-torques each step, and the step's length. It has no pose, no map and no ground truth.
+Everything it reads is the external joint torques of each step's observation, and the step's
+length: it is torque-only. It has no pose, no map and no ground truth.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ import numpy as np
 
 from .compliance import ShapeDMP
 from .compliance.directional import DirectionalForce
-from .interface import check_torque
+from .interface import torques
+from .observation import Observation
 from .shape_controller import ShapeController
 from .shapes import WindowedSerpenoid
 from .shapes.base import Embedded
@@ -42,21 +43,20 @@ class ObstacleAided(ShapeController):
         self.unjam.reset()
         return super().reset(t0)
 
-    def step(self, tau_ext: np.ndarray, dt: float) -> np.ndarray:
-        tau = check_torque(tau_ext, self.n_joints)
+    def step(self, obs: Observation, dt: float) -> np.ndarray:
+        tau = torques(obs, self.n_joints)
         kappa = self.unjam.update(tau, dt)
-        law = getattr(self.dynamics, "force_law", None)
+        law = self.dynamics.force_law if self.dynamics is not None else None
         if isinstance(law, DirectionalForce):  # where along the wave the contact is
             law.quadrature = self._windows.quadrature(self._clock()).T @ tau[self._driven]
-        theta = super().step(tau, dt)
+        theta = self._step(tau, dt)
         if kappa:
             theta[self._driven] += kappa
         return theta
 
     def _clock(self) -> float:
         """The gait clock the shape runs on now: steering's (omega changed) or the time."""
-        steered = getattr(self.shape, "tau", None)
-        return steered(self.t) if callable(steered) else self.t
+        return self.shape.tau(self.t)
 
     @property
     def mode(self) -> dict[str, float]:

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from .compliance import ShapeDynamics
-from .interface import check_torque
+from .interface import Declared, torques
+from .observation import Observation
 from .shapes import ShapeFunction
 
 
-class ShapeController:
+class ShapeController(Declared):
     """One control step, as the paper's daemon loop runs it:
 
         F_sigma = f(J^T tau_ext)                 (eqs. 9, 10 and sections V, VI)
@@ -17,7 +18,8 @@ class ShapeController:
         windows recirculate                      (eq. 16)
         theta_d = h(sigma_d, t)                  (section III-A)
 
-    With no dynamics it is the open-loop shape: theta_d = h(sigma_0(t), t).
+    With no dynamics it is the open-loop shape: theta_d = h(sigma_0(t), t). It reads the joint
+    torques alone (torque-only, as the paper's controllers are).
     """
 
     def __init__(self, shape: ShapeFunction, dynamics: ShapeDynamics | None = None,
@@ -44,10 +46,14 @@ class ShapeController:
         self._theta, self._jac = self.shape.evaluate(self._sigma_d, self.t)
         return self._theta.copy()
 
-    def step(self, tau_ext: np.ndarray, dt: float) -> np.ndarray:
-        """Take the external joint torques measured now; return theta_d for t + dt."""
+    def step(self, obs: Observation, dt: float) -> np.ndarray:
+        """Take the observation made now (its external joint torques); return theta_d for
+        t + dt."""
+        return self._step(torques(obs, self.n_joints), dt)
+
+    def _step(self, tau: np.ndarray, dt: float) -> np.ndarray:
+        """`step` on torques already checked."""
         dyn = self.dynamics
-        tau = check_torque(tau_ext, self.n_joints)
         self._projected = self._jac.T @ tau  # tau'_ext, logged even when open loop
         rate = None
         if dyn is not None and dyn.needs_jacobian_rate:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .observation import Observation
 from .shapes.base import Embedded, ShapeFunction
 
 
@@ -73,13 +74,13 @@ class SteeredShape(ShapeFunction):
         # kappa turns the heading: the joints that bend in the floor's plane (a 3-D shape's
         # in-plane mask; a planar shape embedded on the snake, its own joints)
         self._driven = (inner.indices if isinstance(inner, Embedded)
-                        else np.flatnonzero(core.in_plane) if hasattr(core, "in_plane")
+                        else np.flatnonzero(core.in_plane) if core.in_plane is not None
                         else np.arange(inner.n_joints))
         sigma0 = np.asarray(inner.nominal(0.0)[0], dtype=float)
         self._amp_mask = np.array([n.startswith("A") for n in self.names])
         self.amplitude0 = float(np.max(np.abs(sigma0[self._amp_mask]))) if self._amp_mask.any() \
             else 0.0
-        self.omega0 = float(getattr(core, "omega", 0.0))
+        self.omega0 = float(core.omega)
         self.values: dict[str, float] = {}  # each steerable parameter's value now
         if self._amp_mask.any():
             self.values["amplitude"] = self.amplitude0
@@ -89,7 +90,7 @@ class SteeredShape(ShapeFunction):
             self.values["height"], self.values["roll"] = (float(x) for x in sigma0)
         else:
             self.values["kappa"] = 0.0
-        if hasattr(core, "eta") and not hasattr(core, "windows"):
+        if core.eta is not None and core.windows is None:
             self.values["eta"] = float(core.eta)
         defaults = dict(DEFAULT_LIMITS)
         if abs(self.omega0) > defaults["omega"].high:  # a gait faster than the default range
@@ -98,7 +99,7 @@ class SteeredShape(ShapeFunction):
         self.limits = {k: (limits or {}).get(k, defaults[k]) for k in self.values}
         self.targets = dict(self.values)
         self._tau, self._t = 0.0, 0.0  # the gait clock, and the time it was read at
-        win = getattr(core, "windows", None)
+        win = core.windows
         self._win_nominal0 = None if win is None else win.nominal_values.copy()
 
     # ------------------------------------------------------------------ commands
@@ -139,7 +140,7 @@ class SteeredShape(ShapeFunction):
         self._window_nominal(core)
         if "eta" in self.values and core.eta != self.values["eta"]:
             core.eta = self.values["eta"]
-            if hasattr(core, "basis"):  # the linear serpenoid's fixed basis (eq. 12)
+            if core.basis is not None:  # the linear serpenoid's fixed basis (eq. 12)
                 s = np.arange(core.n_joints) * 2 * np.pi / core.n_joints
                 core.basis = np.column_stack([np.ones(core.n_joints), np.sin(core.eta * s),
                                               np.cos(core.eta * s)])
@@ -147,7 +148,7 @@ class SteeredShape(ShapeFunction):
     def _window_nominal(self, core) -> None:
         """A window train's windows that enter the body (its lattice's ghosts, eq. 16) carry
         the nominal amplitude: the steered one, or a wrap would bring in the old."""
-        win = getattr(core, "windows", None)
+        win = core.windows
         if win is None or "amplitude" not in self.values:
             return
         new = self._win_nominal0.copy()
@@ -281,9 +282,9 @@ class SteeredController:
         self._mean = self.steering.amplitude0
         return self.inner.reset(t0)
 
-    def step(self, tau_ext: np.ndarray, dt: float) -> np.ndarray:
+    def step(self, obs: Observation, dt: float) -> np.ndarray:
         self.steering.advance(self.inner.t, dt)
-        theta = self.inner.step(tau_ext, dt)
+        theta = self.inner.step(obs, dt)
         if self.adapt is not None:
             s, a = self.steering, self.adapt
             amps = np.abs(self.inner.sigma_d[s._amp_mask])

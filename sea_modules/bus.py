@@ -18,12 +18,12 @@ from urllib.parse import urlsplit
 
 import can
 
-from .cannelloni import CannelloniClient, CannelloniServer, format_address, parse_address
-from .remote import HubClient
+from .cannelloni import format_address, parse_address
 
-# the interfaces whose bus is ours (or our subclass of python-can's)
-_OURS = {"cannelloni": CannelloniClient, "cannelloni-server": CannelloniServer,
-         "remote": HubClient}
+# a spec's `remote:` is the hub, which our client of it opens (registered with python-can as
+# the "hub" interface, beside cannelloni's two ends: pyproject.toml's can.interface entry
+# points); every other interface is python-can's own name for it
+_INTERFACE = {"remote": "hub"}
 _IFACE = re.compile(r"^[A-Za-z0-9_.\-]{1,15}$")  # Linux IFNAMSIZ is 16 with the NUL
 
 
@@ -95,7 +95,7 @@ def parse_bus_spec(spec: str) -> BusSpec:
     if interface == "socketcan" and not _IFACE.match(channel):
         raise ValueError(f"bad bus spec {spec!r}: {channel!r} is not a network interface name")
     if interface not in can.VALID_INTERFACES:
-        known = ", ".join(sorted(can.VALID_INTERFACES | set(_OURS)))
+        known = ", ".join(sorted(can.VALID_INTERFACES | set(_INTERFACE)))
         raise ValueError(f"bad bus spec {spec!r}: unknown interface {interface!r} (known: {known})")
     return BusSpec(interface, channel)
 
@@ -114,9 +114,8 @@ def open_bus(spec: str, **kwargs) -> can.BusABC:
     if parsed.interface == "virtual":
         kwargs.setdefault("receive_own_messages", False)
     try:
-        if parsed.interface in _OURS:
-            return _OURS[parsed.interface](parsed.channel, **kwargs)
-        return can.Bus(interface=parsed.interface, channel=parsed.channel, **kwargs)
+        return can.Bus(interface=_INTERFACE.get(parsed.interface, parsed.interface),
+                       channel=parsed.channel, **kwargs)
     except Exception as exc:  # each interface fails its own way: OSError, CanError, and
         #   python-can's kvaser a NameError when CANlib is missing
         cause = ("its vendor library did not load" if isinstance(exc, NameError) else

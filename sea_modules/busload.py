@@ -25,3 +25,22 @@ def max_rate(frame_dlcs: list[int], bitrate: float = 1_000_000, load: float = 1.
     """Highest cycle rate (Hz) at which a cycle of these frames fits in `load` of the bus."""
     bits = sum(frame_bits(d) for d in frame_dlcs)
     return bitrate * load / bits
+
+
+def fd_frame_time(dlc_bytes: int, *, nominal: float = 1_000_000, data: float = 5_000_000,
+                  worst_case: bool = True) -> float:
+    """Seconds on the wire for one CAN FD data frame of `dlc_bytes` (0..64) with an 11-bit id
+    and the bit-rate switch: its arbitration and end (SOF to BRS, 17 bits; CRC delimiter to
+    interframe space, 13) at the nominal rate, the rest at the data rate (ESI, DLC, the data,
+    the stuff count, a 17-bit CRC up to 16 bytes or 21 above, and its fixed stuff bits), with
+    worst-case dynamic stuffing, one bit in four, before the CRC (or none). A 12-byte frame takes
+    94 to 110 us at 1/2 Mbit/s, 55 to 64 us at 1/5 Mbit/s."""
+    if dlc_bytes not in (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64):
+        raise ValueError(f"CAN FD carries 0..8, 12, 16, 20, 24, 32, 48 or 64 bytes, not "
+                         f"{dlc_bytes}")
+    crc = 17 if dlc_bytes <= 16 else 21
+    slow = 17 + 13 + ((17 - 1) // 4 if worst_case else 0)
+    fast = 1 + 4 + 8 * dlc_bytes + 4 + crc + (crc + 3) // 4
+    if worst_case:
+        fast += (5 + 8 * dlc_bytes) // 4
+    return slow / nominal + fast / data

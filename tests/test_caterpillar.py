@@ -9,6 +9,7 @@ import json
 import numpy as np
 
 from controller.registry import build
+from controller.observation import Observation
 from sim import worlds
 from sim.world.robots import SNAKE18
 from sim.module.signals import POSITION
@@ -53,7 +54,7 @@ def _highest_hump(sway: float, world: str, seconds: float) -> np.ndarray:
         be.command(np.full(n, POSITION), sent, np.zeros(n), np.full(n, 6.0), np.full(n, 7.0))
         be.step(dt)
         s = be.sense()
-        theta = ctl.step(-20.0 * (s.motor_angle - s.output_angle), dt)
+        theta = ctl.step(Observation.of_torque(-20.0 * (s.motor_angle - s.output_angle)), dt)
         if k % 50 == 0:
             tops.append(be.module_positions()[:, 2].max())
     return np.array(tops)

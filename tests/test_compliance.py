@@ -14,6 +14,7 @@ from controller.compliance import (JointAdmittance, SecondOrder, ShapeAdmittance
                                    pd_acceleration, resolve_gains)
 from controller.shape_controller import ShapeController
 from controller.shapes import LinearSerpenoid, WindowedSerpenoid
+from controller.observation import Observation
 
 finite = dict(allow_nan=False, allow_infinity=False)
 
@@ -149,7 +150,7 @@ def test_eq9_for_a_linear_shape_equals_joint_admittance_projected_on_the_basis(o
     for step in range(3000):
         t = step * dt
         tau = torque_at(t)
-        theta_d = ctl.step(tau, dt)
+        theta_d = ctl.step(Observation.of_torque(tau), dt)
         e_joint = joint.step(tau, dt)  # eq. (2): theta_d - theta_0 in joint space
         theta_0 = shape.theta(shape.nominal(t + dt)[0], t + dt)
         worst = max(worst, np.abs((theta_d - theta_0) - projector @ e_joint).max())
@@ -208,12 +209,12 @@ def test_three_window_push_lowers_the_windows_it_touches():
     at = [1, 2, 4, 5]  # near the head and in the middle, clear of the tail window
     push[at] = -0.8 * np.sign(theta[at])  # against the bend
     for _ in range(300):
-        ctl.step(push, 0.01)
+        ctl.step(Observation.of_torque(push), 0.01)
     a = ctl.sigma_d
     assert a[0] < 0.8 and a[1] < 0.95 and abs(a[2] - 1) < 0.02
     assert np.all(ctl.force[:2] < 0) and np.allclose(ctl.projected, ctl.jacobian.T @ push)
     for _ in range(300):
-        ctl.step(np.zeros(9), 0.01)
+        ctl.step(Observation.of_torque(np.zeros(9)), 0.01)
     np.testing.assert_allclose(ctl.sigma_d, 1.0, atol=1e-3)
 
 
@@ -224,7 +225,7 @@ def test_travelling_windows_carry_their_compliant_state_across_wraps():
     rng = np.random.default_rng(1)
     jumps = []
     for step in range(2000):  # 20 s: six wraps
-        theta = ctl.step(rng.normal(0, 0.5, 9), 0.01)
+        theta = ctl.step(Observation.of_torque(rng.normal(0, 0.5, 9)), 0.01)
         jumps.append(np.abs(theta - prev).max())
         prev = theta
     # a 10 ms step of a wave at 1 rad/s with amplitudes near 1 moves a joint by about 0.01 rad;

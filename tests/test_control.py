@@ -41,9 +41,9 @@ def test_the_realtime_daemon_starts_every_time():
     from controller.registry import build
     from tools.daemon.session import Session, run_session
 
-    for attempt in range(20):
+    for attempt in range(20):  # (a short still phase: what is raced comes before it)
         s = run_session(Session(build("serpenoid"), sim="pegs:1", realtime=True,
-                                duration=0.05, ramp=0.0))
+                                duration=0.05, ramp=0.0, still=0.05))
         assert s["exit"] == 0 and s["reason"] == "finished", (attempt, s["reason"])
 
 
@@ -66,7 +66,10 @@ def test_the_daemon_runs_the_embedded_snake_and_logs_it(tmp_path, capsys):
     assert joints[0][1]["names"] == [f"module {n}" for n in range(1, 19)]
     phases = Counter(m["phase"] for topic, _, m in read_messages(log, {"/loop"}) if topic == "/loop")
     assert phases == {"start": 1, "run": 250, "stop": 50}  # the pose read, control, ramp-out
-    assert counts["/can"] > 0 and counts["/world"] > 0 and counts["/events"] == 2
+    assert counts["/can"] > 0 and counts["/world"] > 0
+    # the IMUs' setup and the gyros' calibration (a still second before t = 0), start, stop
+    assert counts["/events"] == 4
+    assert counts["/imu"] == counts["/chassis"] == 300  # every cycle, the ramp-out's too
     assert main(["log", "info", str(log), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["metadata"]["run"]["controller"] == "three-windows"
@@ -93,11 +96,17 @@ def test_sea_log_exports_plots_and_dumps(tmp_path, capsys):
     # the shipped DBC decodes the dump (cantools' own command)
     dump = subprocess.run([sys.executable, "-m", "cantools", "decode",
                            str(ROOT / "sea_modules" / "sea_modules.dbc")],
-                          input="\n".join(lines[:300]) + "\n", capture_output=True, text=True)
+                          input="\n".join(lines[:1000]) + "\n", capture_output=True, text=True)
     assert "FEEDBACK_" in dump.stdout and "torque:" in dump.stdout
+    assert "IMU_GYRO_" in dump.stdout and "gyro_z:" in dump.stdout
     assert main(["log", "busload", str(log), "--json"]) == 0
     load = json.loads(capsys.readouterr().out)
-    assert 20 < load[0]["load_pct"] < 45  # 24 frames a cycle at 100 Hz, 1 Mbit/s
+    plan = load["schedule"]  # 24 frames a cycle at 100 Hz, and the IMUs' 36: 8030 bits
+    assert plan["per_cycle"] == {"SYNC": 1, "GROUP_POS": 5, "FEEDBACK": 18, "IMU_GYRO": 18,
+                                 "IMU_ACCEL": 18} and plan["bits_per_cycle"] == 8030
+    assert 78 < plan["load_pct"] < 84 and plan["at_double_rate_pct"]["as_is"] > 100
+    seconds = {r["second"]: r["load_pct"] for r in load["seconds"]}
+    assert seconds[-1] > 70 and 78 < seconds[0] < 84  # the still second (IMU, no setpoints)
 
 
 def test_bad_controller_input_exits_2_naming_it(tmp_path, capsys):
@@ -207,7 +216,8 @@ def test_sigterm_mid_run_finishes_the_log(tmp_path, reaped):
     assert proc.returncode == 0, out + err
     assert "stopped" in out and is_finished(log)
     kinds = [m["kind"] for t, _, m in read_messages(log, {"/events"}) if t == "/events"]
-    assert kinds[0] == "start" and kinds[-1] == "stop"
+    # the IMUs' setup and the gyros' calibration come first, then the run
+    assert kinds[:3] == ["imu", "imu", "start"] and kinds[-1] == "stop"
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ import pytest
 from controller.compliance import ShapeDMP
 from controller.cpg import LampreyCPG, fit_serpenoid
 from controller.registry import build
+from controller.observation import Observation
 
 
 def serpenoid_samples(n=9, eta=1.5, omega=1.0, a=1.0, count=50):
@@ -45,16 +46,16 @@ def test_the_cpg_controller_output_matches_the_fitted_serpenoid():
     dt = t[1] - t[0]
     out = [ctl.reset()[0::2]]
     for _ in range(199):
-        out.append(ctl.step(np.zeros(18), dt)[0::2])
+        out.append(ctl.step(Observation.of_torque(np.zeros(18)), dt)[0::2])
     np.testing.assert_allclose(np.array(out), theta, atol=1e-9)
-    assert np.all(ctl.step(np.zeros(18), dt)[1::2] == 0.0)  # out-of-plane joints straight
+    assert np.all(ctl.step(Observation.of_torque(np.zeros(18)), dt)[1::2] == 0.0)  # out-of-plane joints straight
 
 
 def test_a_disturbed_amplitude_returns_to_the_fitted_value():
     ctl = build("cpg")
     ctl.cpg.r[3] = 0.3
     for _ in range(600):
-        ctl.step(np.zeros(18), 0.01)
+        ctl.step(Observation.of_torque(np.zeros(18)), 0.01)
     np.testing.assert_allclose(ctl.sigma_d, 1.0, atol=1e-4)
 
 
@@ -69,7 +70,7 @@ def test_cpg_with_force_has_the_nine_window_amplitude_dynamics():
         tau = rng.normal(0, 0.4, 18)
         jac = np.diag(ctl.cpg.amplitude_jacobian())
         dmp.step(jac, tau[0::2], 0.01, np.ones(9))
-        ctl.step(tau, 0.01)
+        ctl.step(Observation.of_torque(tau), 0.01)
         np.testing.assert_allclose(ctl.projected, jac.T @ tau[0::2], atol=1e-15)
     np.testing.assert_allclose(ctl.sigma_d, 1.0 + dmp.e, atol=1e-12)
     assert np.abs(dmp.e).max() > 0.01  # the force did move the amplitudes
@@ -79,7 +80,7 @@ def test_plain_cpg_ignores_torques():
     ctl = build("cpg")
     ctl.reset()
     for _ in range(100):
-        ctl.step(np.full(18, 0.5), 0.01)
+        ctl.step(Observation.of_torque(np.full(18, 0.5)), 0.01)
     np.testing.assert_allclose(ctl.sigma_d, 1.0, atol=1e-12)
 
 

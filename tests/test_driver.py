@@ -140,7 +140,7 @@ def test_invalid_frames_are_counted_and_change_nothing(snake, channel):
     try:
         send_raw(bad, 0x100, b"\x10\x27\x10\x27")  # GROUP_POS, 4 bytes: nodes 1-4
         send_raw(bad, 0x080 | 0, b"\x01\x02")  # SYNC with 2 bytes: everyone
-        send_raw(bad, 0x300 | 5, bytes(8))  # function 6 is not in protocol v1: node 5
+        send_raw(bad, 0x400 | 5, bytes(8))  # function 8 is not in protocol v1.1: node 5
         send_raw(bad, 0x000, bytes([9, 7]))  # NMT command 9 for node 7
         send_raw(bad, 0x200 | 8, (2 ** 31 - 1).to_bytes(4, "little") + bytes(4))  # 2147 rad
         send_raw(bad, 0x600 | 9, bytes([7, 0x10, 0, 0, 0, 0, 0, 0]))  # CONFIG op 7
@@ -350,12 +350,12 @@ def test_an_in_process_cycle_takes_its_feedback_in_the_callers_thread():
     with ModuleGroup(host, range(1, 19)) as group:
         group.discover(strict=True)
         group.enable()
-        on_feedback = group._on_feedback  # where every FEEDBACK frame of ours ends up
+        on_reading = group._on_reading  # where every FEEDBACK frame of ours ends up
 
-        def spy(i, data, now):
+        def spy(slot, i, data, now):
             where.append(threading.current_thread().name)
-            on_feedback(i, data, now)
-        group._on_feedback = spy
+            on_reading(slot, i, data, now)
+        group._on_reading = spy
         for _ in range(50):
             assert group.cycle(np.zeros(18)).all_fresh
     host.shutdown()

@@ -84,8 +84,9 @@ def test_a_sessions_end_condition_stops_the_run_and_the_metric():
         seen.append(backend)
         return "enough" if backend.time >= 8.0 else None
 
-    summary = run_session(Session(build("three-windows"), sim="pegs:3", duration=20, ramp=0.5),
-                          hooks=Hooks(until=after_eight_seconds))
+    # no IMU frames: no still second before the run, so the world's clock is the run's
+    summary = run_session(Session(build("three-windows"), sim="pegs:3", duration=20, ramp=0.5,
+                                  imu_divider=0), hooks=Hooks(until=after_eight_seconds))
     assert summary["exit"] == 0 and summary["reason"] == "enough"
     assert 8.0 <= summary["control_time_s"] <= 8.2
     # one whole wave period fits between the ramp-in's end (0.5 s) and the end of control
@@ -339,3 +340,19 @@ def test_the_piles_far_edge_is_past_every_rocks_corner():
         corners += [r.centre[0] + c * dx * r.half[0] - s * dy * r.half[1]
                     for dx in (-1, 1) for dy in (-1, 1)]
     assert max(corners) <= edge < max(corners) + 0.11  # the half-diagonal bounds each box
+
+
+def test_the_imu_short_variant_measures_the_estimate_in_every_family(tmp_path, capsys):
+    """`sea experiment imu` in short runs: every world family's estimate against the truth,
+    inside the targets, its pictures drawn, and the pairing of truth and estimate checked (a
+    cycle's shift makes the yaw worse where the body turns)."""
+    assert main(["experiment", "imu", "--time", "4", "--trials", "1", "--jobs", "2", "--out",
+                 str(tmp_path), "--json", "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] and len(report["table"]) == 5
+    assert all(row["yaw_max_deg"] < 1.0 for row in report["table"].values())
+    doc = json.loads((tmp_path / "imu" / "imu.json").read_text())
+    pegs = next(r for r in doc["runs"] if r["world"] == "pegs:8000")
+    assert min(pegs["yaw_rms_deg_one_cycle_early_late"]) > pegs["yaw_rms_deg"]
+    for name in ("imu-pegs.png", "imu-rocks.png"):
+        assert (tmp_path / "imu" / name).stat().st_size > 10_000

@@ -113,9 +113,9 @@ class Slow:
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
-    def step(self, tau_ext, dt):
+    def step(self, obs, dt):
         time.sleep(0.025)
-        return self.inner.step(tau_ext, dt)
+        return self.inner.step(obs, dt)
 
 
 def test_a_realtime_run_that_overran_fails_and_the_log_counts_what_the_summary_does(tmp_path):

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from controller.registry import build
+from controller.observation import Observation
 from sim.module.signals import POSITION
 from sim.physics.planar import chain, quasistatic
 from sim.physics.planar.backend import PlanarBackend
@@ -32,7 +33,7 @@ def nominal(amplitude: float, periods: float) -> np.ndarray:
     ctl = build("serpenoid", {"amplitude": amplitude})
     theta = [ctl.reset()]
     for _ in range(int(round(periods * PERIOD / DT))):
-        theta.append(ctl.step(np.zeros(N), DT))
+        theta.append(ctl.step(Observation.of_torque(np.zeros(N)), DT))
     return np.array(theta)[:, 0::2]
 
 
@@ -50,7 +51,7 @@ def simulate(amplitude: float, periods: int, **world) -> tuple[np.ndarray, np.nd
         be.command(np.full(N, POSITION), ramp * target, np.zeros(N), np.full(N, 6.0),
                    np.full(N, 7.0))
         be.step(DT)
-        target = ctl.step(np.zeros(N), DT)
+        target = ctl.step(Observation.of_torque(np.zeros(N)), DT)
         theta.append(be.world.joint_angles())
         com.append(be.world.centre_of_mass())
     return np.array(theta), np.array(com), pose

@@ -24,6 +24,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from controller.registry import build  # noqa: E402
+from controller.observation import Observation
 from sim import worlds  # noqa: E402
 from sim.physics.planar import chain, quasistatic  # noqa: E402
 from sim.world.robots import SNAKE18  # noqa: E402
@@ -46,7 +47,7 @@ def simulate(periods: int, **options) -> tuple[np.ndarray, np.ndarray, tuple]:
         be.command(np.full(N, POSITION), min(1.0, k * DT / 3.0) * target, np.zeros(N),
                    np.full(N, 6.0), np.full(N, 7.0))
         be.step(DT)
-        target = ctl.step(np.zeros(N), DT)
+        target = ctl.step(Observation.of_torque(np.zeros(N)), DT)
         theta.append(be.joint_angles()[2::2])
         com.append(be.centre_of_mass()[:2])
     return np.array(theta), np.array(com), pose

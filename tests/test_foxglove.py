@@ -224,7 +224,7 @@ def test_the_shipped_layout_is_the_generated_one_and_names_logged_topics(demo_lo
     assert shipped == layout_json()
     text = json.dumps(json.loads(shipped))
     topics = {t for t, _, _ in read_messages(demo_log, {"/scene", "/log", "/shape", "/joints",
-                                                        "/loop", "/com"})}
+                                                        "/loop", "/com", "/chassis"})}
     named = set(re.findall(r'"(/[a-z]+)(?:[."])', text))
     assert named and named <= topics
 
@@ -261,3 +261,29 @@ def test_a_taken_port_is_the_environment_with_a_clear_error(tmp_path, capsys):
         assert main(["log", "serve", str(tmp_path / "none.mcap"), "--port", str(port)]) == 2
         assert main(["sim", "--bus", "virtual:x", "--live", "0"]) == 2  # no world to show
         assert "--live shows a world" in capsys.readouterr().err
+
+
+def test_the_estimated_chassis_is_a_frame_on_tf_turned_as_chassis_says(demo_log):
+    """`world` -> `chassis` on /tf at 10 Hz: the rotation is the /chassis estimate's roll,
+    pitch and yaw of that moment, placed at the latest /world's centre of mass."""
+    from tools.logs.protobuf import Decoder
+    from controller.estimation.rotations import from_euler_zyx
+    decoder = Decoder()
+    estimate = {round(t, 6): m for _, t, m in read_messages(demo_log, {"/chassis"})}
+    frames = []
+    with open(demo_log, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(topics=["/tf"]):
+            for tf in decoder.parse(schema, message.data).transforms:
+                if tf.child_frame_id == "chassis":
+                    frames.append(tf)
+    assert len(frames) == 140  # 10 Hz over 2 + 10 + 2 s
+    start = int(read_metadata(demo_log)["time"]["start_ns"])
+    for tf in frames[::20]:
+        t = round((tf.timestamp.seconds * 10**9 + tf.timestamp.nanos - start) / 1e9, 6)
+        m = estimate[t]
+        q = tf.rotation
+        w, x, y, z = q.w, q.x, q.y, q.z
+        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        assert np.allclose(r, from_euler_zyx(m["roll"], m["pitch"], m["yaw"]), atol=1e-9)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from controller.registry import build
+from controller.observation import Observation
 from sea_modules import ModuleGroup
 from sim.bus.inprocess import pair
 from sim.physics.mujoco.backend import MujocoBackend
@@ -27,7 +28,7 @@ def test_the_snake_model_follows_the_spec():
     model = compile_model(SNAKE18)
     n, L, r = SNAKE18.n_modules, SNAKE18.module_length, SNAKE18.module_diameter / 2
     assert model.nu == n and model.njnt == n + 1  # the free joint, then one hinge per module
-    assert model.nsensor == 2 * n
+    assert model.nsensor == 4 * n  # angle, force, and the IMU's gyro and accelerometer
     for i in range(n):
         jid = model.joint(f"snake18/j{i}").id
         axis = model.jnt_axis[jid]
@@ -113,7 +114,7 @@ def test_the_modules_report_the_torque_mujoco_applies():
         theta = ctl.reset()
         for _ in range(400):
             fb = group.cycle(theta)
-            theta = ctl.step(-fb.torque, 0.01)
+            theta = ctl.step(Observation.of_torque(-fb.torque), 0.01)
         fb = group.cycle(theta)
     host.shutdown()
     applied = be.actuator_force()
@@ -156,7 +157,7 @@ def test_the_daemon_drives_the_3d_snake_deterministically(tmp_path, capsys):
 def test_the_hexapod_model_and_its_rising_platform():
     from sim.world.robots import HEXAPOD12
     model = compile_model(HEXAPOD12)
-    assert model.nu == 12 and model.nsensor == 24
+    assert model.nu == 12 and model.nsensor == 48
     for leg in range(6):
         side = 1.0 if leg < 3 else -1.0  # legs 0-2 on the left
         for j in (2 * leg, 2 * leg + 1):  # proximal, distal: both pitch, foot-down positive

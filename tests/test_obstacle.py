@@ -16,6 +16,7 @@ from controller.registry import build
 from controller.shapes import WindowedSerpenoid
 from controller.steering import SteeredController
 from controller.unjam import Periodicity, Unjam
+from controller.observation import TORQUE_ONLY, Observation
 
 
 def test_directional_force_weighs_each_direction_as_documented():
@@ -122,20 +123,22 @@ def test_the_gait_adds_the_turn_to_the_in_plane_joints_only():
     rng = np.random.default_rng(4)
     for _ in range(50):
         tau = rng.normal(0, 0.2, 18)
-        a, b = ctl.step(tau, 0.01), plain.step(tau, 0.01)
+        a, b = ctl.step(Observation.of_torque(tau), 0.01), plain.step(Observation.of_torque(tau), 0.01)
     np.testing.assert_allclose(a[0::2] - b[0::2], 0.25, atol=1e-12)
     assert np.all(a[1::2] == 0)
 
 
 def test_the_gait_takes_steering_and_sees_only_torques_and_time():
     """It is a shape controller, so the command channel steers it; and its step takes what the
-    loop gives every controller (controller.interface): tau_ext and dt, nothing else."""
-    assert list(inspect.signature(ObstacleAided.step).parameters) == ["self", "tau_ext", "dt"]
+    loop gives every controller (controller.interface), an observation and dt, of which it
+    reads the torques alone: it is torque-only."""
+    assert list(inspect.signature(ObstacleAided.step).parameters) == ["self", "obs", "dt"]
+    assert build("obstacle-aided").senses == TORQUE_ONLY
     st = SteeredController(build("obstacle-aided"))
     assert set(st.steering.values) >= {"kappa", "omega", "amplitude"}
     st.command({"omega": -1.0})
     for _ in range(300):
-        st.step(np.zeros(18), 0.01)
+        st.step(Observation.of_torque(np.zeros(18)), 0.01)
     assert st.steering.values["omega"] == -1.0 and st.steering.tau(st.t) < 3.0
 
 
@@ -160,7 +163,7 @@ def test_the_gaits_run_is_the_same_when_the_world_cannot_be_read(monkeypatch):
         ctl = build("obstacle-aided")
         sent = []
         step = ctl.step
-        ctl.step = lambda tau, dt: sent.append(step(tau, dt)) or sent[-1]
+        ctl.step = lambda obs, dt: sent.append(step(obs, dt)) or sent[-1]
         s = run_session(Session(ctl, sim=Embedded("free"), duration=18.0, ramp=2.0))
         assert s["exit"] == 0, s["reason"]
         return np.array(sent), ctl.unjam.stalls

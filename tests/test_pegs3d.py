@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from controller.observation import Observation
 import pytest
 
 pytest.importorskip("mujoco")
@@ -49,7 +50,7 @@ def test_the_pegs_touch_the_skin_with_the_planar_sleeve_to_peg_friction():
         be.command(np.full(N, POSITION), min(1.0, k / 100) * target, np.zeros(N),
                    np.full(N, 6.0), np.full(N, 7.0))
         be.step(0.01)
-        target = ctl.step(np.zeros(N), 0.01)
+        target = ctl.step(Observation.of_torque(np.zeros(N)), 0.01)
         for c in be.data.contact[: be.data.ncon]:
             names = be.model.geom(c.geom1).name + be.model.geom(c.geom2).name
             seen.add(("peg" if "peg" in names else "floor" if "floor" in names else "other",

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from controller.registry import build
+from controller.observation import Observation
 from sim.module.signals import POSITION
 from sim.physics.planar import PegArray, PlanarBackend, Push, free, lattice, random_board
 from sim.world.pegs import parse_board as parse_world
@@ -43,7 +44,7 @@ def drive(backend: PlanarBackend, seconds: float, controller: str = "serpenoid",
         backend.command(np.full(N, POSITION), scale * theta, np.zeros(N), np.full(N, 6.0),
                         np.full(N, 7.0))
         backend.step(dt)
-        theta = ctl.step(np.zeros(N), dt)
+        theta = ctl.step(Observation.of_torque(np.zeros(N)), dt)
 
 
 def test_without_pegs_the_serpenoid_hardly_moves():
@@ -81,7 +82,7 @@ def test_reported_torque_is_the_spring_torque_through_the_bus(channel):
         for k in range(300):
             fb = g.cycle(min(1.0, k / 100) * theta)
             reported.append(fb.torque.copy())
-            theta = ctl.step(np.zeros(N), 0.01)
+            theta = ctl.step(Observation.of_torque(np.zeros(N)), 0.01)
     reported, sampled = np.array(reported[1:]), np.array(sampled[1:len(reported)])
     assert np.abs(sampled).max() > 0.3  # the joints did work
     np.testing.assert_allclose(reported, sampled, atol=0.5e-3 + 1e-9)  # 1e-3 N m per count
@@ -130,7 +131,7 @@ def test_two_minutes_at_the_stiffest_gains_stay_stable(stiff):
         be.command(np.full(N, POSITION), min(1.0, k / 300) * theta, np.zeros(N),
                    np.full(N, 6.0), np.full(N, 7.0))
         be.step(0.01)
-        theta = ctl.step(np.zeros(N), 0.01)
+        theta = ctl.step(Observation.of_torque(np.zeros(N)), 0.01)
         if k % 10 == 0:
             worst_pen = max(worst_pen, be.world.penetration())
             fastest = max(fastest, max(abs(b.velocity) for b in be.world.bodies))
@@ -147,7 +148,7 @@ def run_over_the_bus(channel: str, seed: int, cycles: int = 600) -> tuple[np.nda
         contacts = 0
         for k in range(cycles):
             fb = g.cycle(min(1.0, k / 100) * theta)
-            theta = ctl.step(-fb.torque, 0.01)  # compliant: the run depends on the feedback
+            theta = ctl.step(Observation.of_torque(-fb.torque), 0.01)  # compliant: the run depends on the feedback
             contacts += be.last.peg_contacts
     return np.array(be.path), contacts
 

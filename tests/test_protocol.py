@@ -140,7 +140,8 @@ def test_frame_ids_follow_design_section_2():
     assert GROUP_POS.frame_id(0) == 0x100 and FEEDBACK.frame_id(1) == 0x181
     assert POS_CMD.frame_id(127) == 0x27F
     assert classify(0x080)[0] is SYNC and classify(0x081)[0].name == "FAULT"
-    assert classify(0x701)[0].name == "HEARTBEAT" and classify(0x300) is None
+    assert classify(0x701)[0].name == "HEARTBEAT" and classify(0x400) is None
+    assert classify(0x301)[0].name == "IMU_GYRO" and classify(0x385)[0].name == "IMU_ACCEL"
     with pytest.raises(ValueError):
         FEEDBACK.frame_id(0)
     assert classify(0x780)[0].name == "ID_ASSIGN" and classify(0x783) == (ID_RSP, 3)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from controller.registry import available, build, describe, from_toml, from_toml_text
+from controller.observation import Observation
 
 PAPER = {"serpenoid", "single-amplitude", "three-windows", "six-windows", "nine-windows", "cpg",
          "cpg-force", "torsional-windows", "hexapod-anti-compliant"}
@@ -21,7 +22,7 @@ def test_every_controller_of_the_paper_is_there_and_runs():
         theta = ctl.reset()
         assert theta.shape == (ctl.n_joints,) == ((12,) if ctl.robot == "hexapod12" else (18,))
         for _ in range(50):
-            theta = ctl.step(np.full(ctl.n_joints, 0.1), 0.01)
+            theta = ctl.step(Observation.of_torque(np.full(ctl.n_joints, 0.1)), 0.01)
         assert np.all(np.isfinite(theta))
         assert ctl.sigma_d.shape == ctl.sigma_0.shape == ctl.force.shape == (len(ctl.names),)
 
@@ -37,7 +38,7 @@ def test_open_loop_serpenoid_is_eq11_on_the_in_plane_joints():
     ctl.reset()
     s = 2 * math.pi * np.arange(9) / 9
     for k in range(1, 20):
-        theta = ctl.step(np.zeros(18), 0.05)
+        theta = ctl.step(Observation.of_torque(np.zeros(18)), 0.05)
         np.testing.assert_allclose(theta[0::2], np.sin(1.5 * s - 0.5 * 0.05 * k), atol=1e-12)
         assert np.all(theta[1::2] == 0)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.interface import Declared
 from controller.registry import build
 from sea_modules.bus import open_bus
 from sea_modules import ModuleGroup
@@ -26,7 +27,7 @@ from tools.daemon.session import Session, run_session
 from tools.logs.reader import read_messages
 
 
-class Wild:
+class Wild(Declared):
     """A controller gone wrong: a +-3 rad square wave on every joint, switching every 0.5 s,
     then (with `nan_at`) not a number."""
 

@@ -16,6 +16,7 @@ import pytest
 
 from controller.registry import build
 from controller.steering import SteeredController, SteeredShape
+from controller.observation import Observation
 from tools.cli import main
 from tools.logs.reader import read_messages
 from tools.daemon.steer_client import SteerClient, SteerRefused
@@ -31,8 +32,8 @@ def test_a_steered_gait_left_alone_is_the_gait_bit_for_bit(name):
     a, b = [plain.reset()], [steered.reset()]
     for _ in range(400):
         tau = rng.normal(0, 0.3, plain.n_joints)
-        a.append(plain.step(tau, 0.01))
-        b.append(steered.step(tau, 0.01))
+        a.append(plain.step(Observation.of_torque(tau), 0.01))
+        b.append(steered.step(Observation.of_torque(tau), 0.01))
     assert np.array_equal(np.array(a), np.array(b))
 
 
@@ -45,7 +46,7 @@ def test_omega_runs_the_wave_on_a_gait_clock():
     st.reset()
     st.command({"omega": 2.0, "kappa": 0.1})
     for _ in range(100):
-        theta = st.step(np.zeros(18), 0.01)
+        theta = st.step(Observation.of_torque(np.zeros(18)), 0.01)
     assert st.steering.tau(st.t) == pytest.approx(100 * 0.01 * 2.0)  # from the next step on
     inner = build("serpenoid")
     inner.reset()
@@ -67,7 +68,7 @@ def test_kappa_on_a_3d_gait_bends_only_its_in_plane_joints(name):
     st.command({"kappa": 0.2})
     zero = np.zeros(18)
     for _ in range(3):  # the command lands on the next step
-        theta, reference = st.step(zero, 0.01), plain.step(zero, 0.01)
+        theta, reference = st.step(Observation.of_torque(zero), 0.01), plain.step(Observation.of_torque(zero), 0.01)
     np.testing.assert_allclose(theta[0::2] - reference[0::2], 0.2, atol=1e-12)
     np.testing.assert_allclose(theta[1::2], reference[1::2], atol=1e-12)
 
@@ -105,7 +106,7 @@ def test_slewing_keeps_every_setpoint_step_within_the_loops_limit():
             st.command({"kappa": 0.4, "omega": -3.0, "amplitude": 1.5})
         if k == 900:
             st.command({"kappa": -0.4, "omega": 3.0, "amplitude": 0.0})
-        theta.append(st.step(np.zeros(18), 0.01))
+        theta.append(st.step(Observation.of_torque(np.zeros(18)), 0.01))
     step = np.abs(np.diff(theta, axis=0)).max()
     assert step < 6.0 * 0.01  # the modules' speed_limit (6 rad/s) over one 100 Hz cycle
     # without slewing, the same commands jump: the limit is the slew, not luck
@@ -115,7 +116,7 @@ def test_slewing_keeps_every_setpoint_step_within_the_loops_limit():
         st2.steering.limits[name] = type(st2.steering.limits[name])(
             st2.steering.limits[name].low, st2.steering.limits[name].high, 1e6)
     st2.command({"kappa": 0.4, "omega": -3.0, "amplitude": 1.5})
-    theta2.append(st2.step(np.zeros(18), 0.01))
+    theta2.append(st2.step(Observation.of_torque(np.zeros(18)), 0.01))
     assert np.abs(np.diff(theta2, axis=0)).max() > 0.3
 
 
@@ -385,14 +386,14 @@ def test_an_adaptive_nominal_follows_sigma_d_within_its_bounds():
     quiet = SteeredController(build("nine-windows"), adapt=Adapt(5.0, 0.6, 1.4))
     quiet.reset()
     for _ in range(500):  # no torque: sigma_d stays on sigma_0, so A0 stays where it was
-        quiet.step(np.zeros(18), 0.01)
+        quiet.step(Observation.of_torque(np.zeros(18)), 0.01)
     assert quiet.steering.values["amplitude"] == pytest.approx(1.0, abs=1e-9)
     pressed = SteeredController(build("nine-windows"), adapt=Adapt(5.0, 0.6, 1.4))
     pressed.reset()
     history = []
     for _ in range(3000):  # a steady push against the bending: sigma_d's amplitudes fall
         theta = pressed.shape.inner.theta(pressed.sigma_d, pressed.t)
-        pressed.step(-2.0 * np.sign(theta), 0.01)
+        pressed.step(Observation.of_torque(-2.0 * np.sign(theta)), 0.01)
         history.append((pressed.steering.values["amplitude"],
                         float(np.abs(pressed.sigma_d[pressed.steering._amp_mask]).mean())))
     a0, mean_sigma = np.array(history).T
@@ -428,7 +429,7 @@ def test_the_hexapods_height_and_roll_are_steered_set_points():
     st.command({"height": 0.7, "roll": -0.1})
     sigma0 = []
     for _ in range(200):
-        st.step(np.zeros(12), 0.01)
+        st.step(Observation.of_torque(np.zeros(12)), 0.01)
         sigma0.append(st.sigma_0)
     sigma0 = np.array(sigma0)
     rate = st.steering.limits["height"].rate
@@ -457,7 +458,7 @@ def test_a_command_leaves_the_compliant_state_as_it_was():
     st.reset()
     rng = np.random.default_rng(5)
     for _ in range(300):
-        st.step(rng.normal(0, 0.5, 18), 0.01)
+        st.step(Observation.of_torque(rng.normal(0, 0.5, 18)), 0.01)
     e, v = st.dynamics.e.copy(), st.dynamics.v.copy()
     st.command({"kappa": 0.3, "omega": -1.0, "amplitude": 0.8})
     assert np.array_equal(st.dynamics.e, e) and np.array_equal(st.dynamics.v, v)

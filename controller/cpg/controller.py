@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..compliance import ShapeForce
-from ..interface import check_torque
+from ..interface import Declared, torques
+from ..observation import Observation
 from .lamprey import LampreyCPG
 
 
-class CPGController:
+class CPGController(Declared):
     """A `LampreyCPG` on some of the robot's joints (the in-plane ones of the snake).
 
     Without a force law it is the paper's "CPG". With one it is "CPG with force": the
@@ -43,8 +44,8 @@ class CPGController:
         theta[self.indices] = q
         return theta
 
-    def step(self, tau_ext: np.ndarray, dt: float) -> np.ndarray:
-        tau = check_torque(tau_ext, self.n_joints)
+    def step(self, obs: Observation, dt: float) -> np.ndarray:
+        tau = torques(obs, self.n_joints)
         self._projected = self.cpg.amplitude_jacobian() * tau[self.indices]  # J^T tau, J diagonal
         if self.force_law is not None:
             self._force = self.force_law.from_projection(self._projected)

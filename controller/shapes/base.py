@@ -33,10 +33,25 @@ def alternating_in_plane(n_joints: int) -> np.ndarray:
 
 
 class ShapeFunction(ABC):
-    """h : Sigma -> R^N, with its Jacobian and its nominal parameters sigma_0(t)."""
+    """h : Sigma -> R^N, with its Jacobian and its nominal parameters sigma_0(t).
+
+    The optional members are declared here with what a shape has when it has none: the
+    wave's `omega` (rad/s) and `eta`, travelling `windows` (windows.WindowTrain), the
+    `in_plane` mask of a 3-D shape's joints that bend in the floor's plane, a linear shape's
+    fixed `basis`."""
 
     names: tuple[str, ...]
     n_joints: int
+    omega: float = 0.0
+    eta: float | None = None
+    windows = None  # windows.WindowTrain
+    in_plane: np.ndarray | None = None
+    basis: np.ndarray | None = None
+
+    def tau(self, t: float) -> float:
+        """The gait clock at time t: the time itself, unless steering changed the wave's
+        frequency (steering.SteeredShape)."""
+        return t
 
     @property
     def n_params(self) -> int:

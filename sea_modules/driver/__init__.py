@@ -1,6 +1,6 @@
 """The host driver: `ModuleGroup` and its errors (the parts are in this package)."""
 
-from .cycling import decode_feedback
+from .readings import decode_feedback
 from .errors import ConfigError, DiscoveryError, DriverError, StateError
 from .group import ModuleGroup
 

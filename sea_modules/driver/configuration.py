@@ -1,5 +1,6 @@
 """Registers (part of `ModuleGroup`): read and write transactions with retries, the group's
-configuration checked by reading it back, and node ids assigned by serial number."""
+configuration checked by reading it back, what each module has (v1.1), and node ids assigned
+by serial number."""
 
 from __future__ import annotations
 
@@ -9,8 +10,9 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from ..protocol import (
-    CONFIG_REQ, ID_ASSIGN, MAX_NODE, ConfigOp, ConfigStatus, Register, register,
+    CONFIG_REQ, ID_ASSIGN, MAX_NODE, ConfigOp, ConfigStatus, Register, Sensor, register,
 )
+from ..records import Capabilities
 from .errors import ConfigError, DriverError
 
 
@@ -103,7 +105,36 @@ class Configuration:
                 if held != reg.quantise(v):
                     raise ConfigError(node, reg, f"wrote {v:g}, read back {held:g}")
                 result[node][reg.name] = held
+        self._schedule(result)
         return result
+
+    def _schedule(self, held: dict[int, dict[str, float]]) -> None:
+        """Keep the IMU frames' schedule that a configuration set (`imu_divider`, per node)."""
+        with self._lock:
+            for node, values in held.items():
+                if "imu_divider" in values:
+                    self._imu_divider[self._index[node]] = int(values["imu_divider"])
+            self._imu_on = bool(self._imu_divider.any())
+
+    def capabilities(self, nodes: Iterable[int] | None = None, *,
+                     timeout: float | None = None) -> dict[int, Capabilities]:
+        """What each module has: its protocol's minor version and optional sensors, read from
+        the v1.1 registers `protocol_minor` and `sensors`. A v1.0 module refuses both as
+        unknown: minor 0, no sensors."""
+        targets = self._targets(nodes)
+        regs = (register("protocol_minor"), register("sensors"))
+        rsps = self._transact([(n, ConfigOp.READ, r, 0) for r in regs for n in targets], timeout)
+        out = {}
+        for k, node in enumerate(targets):
+            got = []
+            for j, reg in enumerate(regs):
+                rsp = rsps[j * len(targets) + k]
+                if ConfigStatus(rsp["status"]) == ConfigStatus.UNKNOWN_REGISTER:
+                    got.append(0)
+                else:
+                    got.append(int(self._check_rsp(node, reg, rsp, "read")))
+            out[node] = Capabilities(got[0], Sensor(got[1]))
+        return out
 
     def assign_id(self, serial: int, node: int, *, timeout: float | None = None) -> int:
         """Give the module with serial number `serial` the node id `node` (ID_ASSIGN); returns

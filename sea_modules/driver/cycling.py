@@ -1,5 +1,7 @@
 """One control cycle for every module at once (part of `ModuleGroup`): GROUP_POS frames, then
-SYNC, then the FEEDBACK of that cycle, decoded for the whole group in one numpy pass."""
+SYNC, then the frames that answer it (FEEDBACK from every module, the IMU frames from those
+scheduled for them at this cycle), decoded for the whole group by reading name
+(sea_modules.driver.readings)."""
 
 from __future__ import annotations
 
@@ -8,20 +10,15 @@ from typing import Sequence
 
 import numpy as np
 
-from ..protocol import FEEDBACK, GROUP_POS, SYNC
+from ..protocol import GROUP_POS, SYNC
 from ..records import Feedback
+from .readings import OPTIONAL, decode_feedback
 
+__all__ = ["Cycling", "decode_feedback"]
 
-_FB_VALUES = ("position", "deflection", "torque")
 _GP_FIELD = GROUP_POS.fields[0]
 _KEEP = _GP_FIELD.keep
-
-
-def decode_feedback(raw: bytes, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Decode n FEEDBACK payloads laid end to end in one pass: returns (values (n, 3) of
-    position, deflection, torque in SI units; status bytes (n,); valid mask (n,))."""
-    rec = FEEDBACK.unpack_batch(raw, n)
-    return FEEDBACK.physical_batch(rec, _FB_VALUES), rec["status"], FEEDBACK.valid_batch(rec)
+IMU_LOST_AFTER = 5  # cycles: a module whose due IMU frames stay away this long is not waited for
 
 
 class Cycling:
@@ -38,24 +35,35 @@ class Cycling:
             raise ValueError(f"{name}: expected shape ({self.n},), got {a.shape}")
         return a
 
+    def _due(self, wire_cycle: int) -> np.ndarray | None:
+        """The optional frames due at this cycle (slots x modules), or None for none: a module's
+        IMU frames at every cycle that is a multiple of its imu_divider, unless it has not sent
+        them for IMU_LOST_AFTER cycles (then it is not waited for; what it sends is kept)."""
+        div = self._imu_divider
+        if not self._imu_on:
+            return None
+        due = (div > 0) & (wire_cycle % np.maximum(div, 1) == 0) & ~self._imu_lost
+        return np.where(OPTIONAL[:, None], due[None, :], False) if due.any() else None
+
     def cycle(self, setpoints: Sequence[float] | np.ndarray | None = None, *,
               timeout: float | None = None) -> Feedback:
-        """Send setpoints (rad, NaN = keep) and SYNC; collect this cycle's FEEDBACK.
+        """Send setpoints (rad, NaN = keep) and SYNC; collect this cycle's readings.
 
         Setpoints travel in GROUP_POS frames (1e-4 rad), four modules a frame. `setpoints=None`
-        sends SYNC only. Waits at most `timeout` (default `feedback_timeout`) after SYNC.
+        sends SYNC only. Waits at most `timeout` (default `feedback_timeout`) after SYNC for
+        every module's FEEDBACK and the IMU frames due.
         """
         self._check_alive()
         frames: list[tuple[int, bytes]] = []
         if setpoints is not None:
             frames = self._setpoint_frames(self._column(setpoints, "setpoints"))
         wait = self.feedback_timeout if timeout is None else timeout
+        rx = self._rx
         with self._cycle_lock:
             with self._lock:
                 self._cycle += 1
                 self._wire_cycle = self._cycle & 0xFF
-                self._fb_got[:] = False
-                self._fb_count = 0
+                rx.begin(self._due(self._wire_cycle))
                 self._collecting = True
             self._send_frames(frames, strict=False)
             t_sync = time.perf_counter()
@@ -64,7 +72,7 @@ class Cycling:
             with self._cond:
                 if self._synchronous:
                     self._settle_at = self.bus.frames_answered - self._read_before
-                while self._fb_count < self.n and self._rx_error is None:
+                while not rx.complete and self._rx_error is None:
                     if self._settle_at is not None and self._reads >= self._settle_at:
                         break  # every answer is in: what is missing will not come
                     remaining = deadline - time.perf_counter()
@@ -73,28 +81,31 @@ class Cycling:
                     self._cond.wait(remaining)
                 self._collecting = False
                 self._settle_at = None
-                got = self._fb_got.copy()
-                raw = bytes(self._fb_raw)
-                last = self._fb_last_time if self._fb_count == self.n else time.perf_counter()
-                return self._finish_cycle(got, raw, t_sync, last)
+                last = self._rx_last_time if rx.complete else time.perf_counter()
+                return self._finish_cycle(t_sync, last)
 
-    def _finish_cycle(self, got: np.ndarray, raw: bytes, t_sync: float, t_last: float) -> Feedback:
-        """Decode the batch (one numpy pass), validate, update counters (under _lock).
-        The arrays handed out are never written again: each cycle merges into new ones."""
-        values, status, valid = decode_feedback(raw, self.n)
-        fresh = got & valid
-        c = self._counters
+    def _finish_cycle(self, t_sync: float, t_last: float) -> Feedback:
+        """Decode the cycle's frames (one numpy pass a frame kind), update the counters (under
+        _lock). The arrays handed out are never written again: each cycle makes new ones."""
+        rx, c = self._rx, self._counters
+        values, received, invalid = rx.decode()
+        fresh = received["position"]
         c.cycles += 1
+        c.invalid_frames += invalid
         if np.count_nonzero(fresh) != self.n:  # (a quarter of .all()'s cost)
-            c.invalid_frames += int((got & ~valid).sum())
             c.missing_feedback += ~fresh
-            values = np.where(fresh[:, None], values, self._last_values)
-            status = np.where(fresh, status, self._last_status)
         c.consecutive_missing = np.where(fresh, 0, c.consecutive_missing + 1)
-        self._last_values, self._last_status = values, status
-        pos, defl, torque = values.T
-        return Feedback(
-            cycle=self._cycle, timestamp=t_sync, latency=t_last - t_sync, position=pos,
-            deflection=defl, motor_position=pos + defl, torque=torque, status=status.copy(),
-            fresh=fresh,
-        )
+        if rx.wanted > self.n or self._imu_on:
+            self._imu_missing(rx)
+        return Feedback(cycle=self._cycle, timestamp=t_sync, latency=t_last - t_sync,
+                        values=values, received=received, expected=rx.due())
+
+    def _imu_missing(self, rx) -> None:
+        """Count the IMU frames due and not in; a module whose due frames stay away for
+        IMU_LOST_AFTER cycles is not waited for, and one whose frames come again is."""
+        due = rx.expect[1:].any(axis=0)
+        got = rx.got[1:].all(axis=0)
+        missing = due & ~got
+        self._counters.missing_imu += missing
+        self._imu_run = np.where(missing, self._imu_run + 1, np.where(got, 0, self._imu_run))
+        self._imu_lost = (self._imu_lost | (self._imu_run >= IMU_LOST_AFTER)) & ~got

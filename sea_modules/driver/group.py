@@ -1,10 +1,10 @@
-"""`ModuleGroup`: the host side of protocol v1 for a set of SEA modules on one bus.
+"""`ModuleGroup`: the host side of protocol v1.1 for a set of SEA modules on one bus.
 
 One receiver thread owns `bus.recv()`: every frame goes through `_dispatch`, under one lock, so no
 frame is lost to a race between a control cycle, a configuration transaction and discovery.
 `cycle()` batches all modules (GROUP_POS frames, then SYNC) and waits on a condition until every
-module's FEEDBACK for that cycle is in, or the deadline passes (docs/protocol.md, "The control
-cycle").
+module's FEEDBACK for that cycle is in, with the IMU frames that are due, or the deadline passes
+(docs/protocol.md, "The control cycle").
 
 A bus whose `send()` returns only once the far side has answered declares it by being a
 `LockstepBus` (sea_modules.protocol.lockstep), with a `frames_answered` count: the frames it
@@ -23,10 +23,11 @@ import can
 import numpy as np
 
 from ..bus import open_bus
-from ..protocol import FEEDBACK, GROUP_POS, MAX_NODE, LockstepBus
+from ..protocol import CYCLE_FRAMES, GROUP_POS, MAX_NODE, LockstepBus
 from ..records import Counters, FaultEvent, Heartbeat
 from .configuration import Configuration
 from .cycling import Cycling
+from .readings import CycleFrames
 from .receiver import Receiver
 from .states import States
 
@@ -57,8 +58,10 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
         self._reads = 0  # frames the receiver has read from the bus
         n = len(self.nodes)
         self._index = {node: i for i, node in enumerate(self.nodes)}
-        # each of our modules' FEEDBACK identifier, to its column (the receiver's fast path)
-        self._fb_column = {FEEDBACK.frame_id(node): i for node, i in self._index.items()}
+        # each of our modules' identifiers of the frames that answer a SYNC, to (the frame
+        #   kind's slot, the module's column): the receiver's fast path
+        self._rx_column = {spec.frame_id(node): (slot, i) for slot, spec in enumerate(CYCLE_FRAMES)
+                           for node, i in self._index.items()}
         # GROUP_POS packing: which (group, slot) each module's setpoint goes into
         groups = sorted({(node - 1) // 4 for node in self.nodes})
         self._groups = groups
@@ -71,16 +74,17 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
         self._send_lock = threading.Lock()
         self._cycle_lock = threading.Lock()
         self._counters = Counters(n)
-        # feedback of the cycle being collected (guarded by _lock)
+        # the frames of the cycle being collected (guarded by _lock)
         self._collecting = False
         self._wire_cycle = 0
-        self._fb_raw = bytearray(FEEDBACK.length * n)
-        self._fb_got = np.zeros(n, dtype=bool)
-        self._fb_count = 0
-        self._fb_last_time = 0.0
-        # last good values, returned for modules with no fresh feedback
-        self._last_values = np.zeros((n, 3))  # position, deflection, torque
-        self._last_status = np.zeros(n, dtype=np.uint8)
+        self._rx = CycleFrames(n)
+        self._rx_last_time = 0.0
+        # the IMU frames' schedule: each module's imu_divider as configured (0: it sends none;
+        #   a reboot puts it back to 0), and which modules stopped sending them
+        self._imu_divider = np.zeros(n, dtype=np.int64)
+        self._imu_on = False
+        self._imu_lost = np.zeros(n, dtype=bool)
+        self._imu_run = np.zeros(n, dtype=np.int64)
         self._cycle = 0
         # everything else the receiver learns
         self._heartbeats: dict[int, Heartbeat] = {}

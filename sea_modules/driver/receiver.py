@@ -8,13 +8,13 @@ import time
 import can
 
 from ..protocol import (
-    CONFIG_RSP, FAULT, FEEDBACK, HEARTBEAT, ID_RSP, TELEMETRY, FaultCode, InvalidFrame, State,
+    CONFIG_RSP, CYCLE_FRAMES, FAULT, HEARTBEAT, ID_RSP, TELEMETRY, FaultCode, InvalidFrame, State,
 )
 from ..protocol.frames import ID_TABLE
 from ..records import FaultEvent, Heartbeat
 from .errors import DriverError
 
-_FB_CYCLE = FEEDBACK.offset("cycle")  # the byte that echoes the SYNC's cycle
+_CYCLE_FRAMES = {id(spec) for spec in CYCLE_FRAMES}  # (a FrameSpec is not hashable)
 
 
 class Receiver:
@@ -46,20 +46,20 @@ class Receiver:
 
     def _dispatch_all(self, msgs: list[can.Message]) -> None:
         """Act on a batch of frames read from the bus (a lockstep bus's answers), under one
-        hold of the lock. A plain data frame with one of our modules' FEEDBACK identifiers
-        goes straight to `_on_feedback` (what `_act` would do with it, without the lookups:
-        most of a cycle's frames are these)."""
+        hold of the lock. A plain data frame with one of our modules' identifiers of a frame
+        that answers SYNC goes straight to `_on_reading` (what `_act` would do with it, without
+        the lookups: most of a cycle's frames are these)."""
         now = time.perf_counter()
-        columns = self._fb_column
+        columns = self._rx_column
         with self._cond:
             for msg in msgs:
-                i = columns.get(msg.arbitration_id)
-                if i is None or msg.is_extended_id or msg.is_remote_frame or msg.is_fd \
+                hit = columns.get(msg.arbitration_id)
+                if hit is None or msg.is_extended_id or msg.is_remote_frame or msg.is_fd \
                         or msg.is_error_frame:
                     self._act(msg, now, True)
                     continue
                 self._count_frame(True)
-                self._on_feedback(i, bytes(msg.data), now)
+                self._on_reading(hit[0], hit[1], bytes(msg.data), now)
 
     def _count_frame(self, read: bool) -> None:
         """With `_cond` held: one more frame received (`read`: taken from the bus)."""
@@ -86,12 +86,12 @@ class Receiver:
             c.foreign_host_frames += 1
             return
         data = bytes(msg.data)
-        if spec is FEEDBACK:
-            i = self._index.get(node)
-            if i is None:
+        if id(spec) in _CYCLE_FRAMES:
+            hit = self._rx_column.get(msg.arbitration_id & 0x7FF)
+            if hit is None:
                 c.unexpected_frames += 1
             else:
-                self._on_feedback(i, data, now)
+                self._on_reading(hit[0], hit[1], data, now)
             return
         try:
             values = spec.decode(data)
@@ -103,6 +103,8 @@ class Receiver:
             self._heartbeats[node] = Heartbeat(
                 node, state, FaultCode(values["fault"]), values["uptime_ms"],
                 values["protocol_version"], now, state == State.BOOT)
+            if state == State.BOOT and node in self._index:  # power-on registers: no IMU frames
+                self._imu_divider[self._index[node]] = 0
             self._cond.notify_all()
         elif spec is FAULT:
             self._faults.append(FaultEvent(node, FaultCode(values["code"]), values["detail"],
@@ -118,23 +120,24 @@ class Receiver:
         if node not in self._index:
             c.unexpected_frames += 1
 
-    def _on_feedback(self, i: int, data: bytes, now: float) -> None:
-        """FEEDBACK from the module in column i."""
-        c = self._counters
-        if len(data) != FEEDBACK.length:
+    def _on_reading(self, slot: int, i: int, data: bytes, now: float) -> None:
+        """A frame that answers SYNC (CYCLE_FRAMES[slot]: FEEDBACK, an IMU frame) from the
+        module in column i."""
+        c, rx = self._counters, self._rx
+        if len(data) != rx.lengths[slot]:
             c.invalid_frames += 1
             return
-        if not self._collecting or data[_FB_CYCLE] != self._wire_cycle:
-            c.stale_feedback += 1
+        if not self._collecting or data[rx.cycle_at[slot]] != self._wire_cycle:
+            if slot:
+                c.stale_readings += 1
+            else:
+                c.stale_feedback += 1
             return
-        if self._fb_got[i]:
+        if not rx.put(slot, i, data):
             c.duplicate_feedback += 1
             return
-        self._fb_raw[FEEDBACK.length * i:FEEDBACK.length * (i + 1)] = data
-        self._fb_got[i] = True
-        self._fb_count += 1
-        self._fb_last_time = now
-        if self._fb_count == len(self.nodes):
+        self._rx_last_time = now
+        if rx.complete:
             self._cond.notify_all()
 
     def _wait(self, done, deadline: float) -> bool:

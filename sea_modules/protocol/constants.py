@@ -1,10 +1,12 @@
-"""Numbers fixed by protocol v1 (docs/protocol.md): an outside tool depends on them."""
+"""Numbers fixed by protocol v1.1 (docs/protocol.md): an outside tool depends on them."""
 
 from __future__ import annotations
 
 from enum import IntEnum, IntFlag
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 1  # the major version, in every HEARTBEAT: a host of any 1.x talks to it
+PROTOCOL_MINOR = 1  # v1.1: the IMU frames and their registers; v1.0 modules refuse those
+#   registers as unknown (docs/protocol.md, "Versions")
 MAX_NODE = 127
 GROUP_SIZE = 4
 
@@ -74,6 +76,20 @@ class SafeMode(IntEnum):
 
     DAMPED_HOLD = 0
     LIMP = 1
+
+
+class Sensor(IntFlag):
+    """Register `sensors` (v1.1): the optional sensors a module has fitted."""
+
+    IMU = 1 << 0  # a 3-axis gyro and a 3-axis accelerometer: IMU_GYRO and IMU_ACCEL frames
+
+
+class ImuStatus(IntFlag):
+    """IMU_GYRO and IMU_ACCEL status bits: which axes read at the end of their range."""
+
+    X_SATURATED = 1 << 0
+    Y_SATURATED = 1 << 1
+    Z_SATURATED = 1 << 2
 
 
 class TelemetryPage(IntEnum):

@@ -1,9 +1,10 @@
-"""Generate the DBC of protocol v1 from the frame table.
+"""Generate the DBC of protocol v1.1 from the frame table.
 
-One DBC message per frame kind and address (FEEDBACK_1 .. FEEDBACK_32, GROUP_POS_0 .. 7), so that
-`python -m cantools decode sea_modules.dbc` decodes a candump log with no id mask. The shipped
-file covers nodes 1..32 (both robots of the paper, 280 KB, loads in about 0.2 s); a robot with
-more modules generates its own with `--nodes 1-127`.
+One DBC message per frame kind and address (FEEDBACK_1 .. FEEDBACK_32, GROUP_POS_0 .. 7), so
+that `python -m cantools decode sea_modules.dbc` decodes a candump log with no id mask. The
+shipped file covers nodes 1..32 (both robots of the paper; 400 KB with v1.1's IMU frames, read
+by cantools in 0.3 to 0.6 s); a robot with more modules generates its own with
+`--nodes 1-127`.
 
     python -m sea_modules.protocol.dbc            # rewrite the shipped sea_modules/sea_modules.dbc
     python -m sea_modules.protocol.dbc --check    # exit 1 if the shipped file is out of date
@@ -18,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .constants import MAX_NODE, PROTOCOL_VERSION
+from .constants import MAX_NODE, PROTOCOL_MINOR, PROTOCOL_VERSION
 from .frames import FRAMES, group_nodes
+from .generated import write_or_check
 from .layout import TYPES, Field, FrameSpec
 
 SHIPPED = Path(__file__).resolve().parent.parent / "sea_modules.dbc"
@@ -86,7 +88,7 @@ def _message(spec: FrameSpec, address: int) -> tuple[list[str], list[str], list[
 
 
 def generate(nodes: range = SHIPPED_NODES) -> str:
-    """The DBC text for protocol v1 and the given node ids."""
+    """The DBC text for protocol v1.1 and the given node ids."""
     blocks, comments, values = [], [], []
     for spec in FRAMES:
         for address in _addresses(spec, nodes):
@@ -95,7 +97,7 @@ def generate(nodes: range = SHIPPED_NODES) -> str:
             comments += c
             values += v
     head = [
-        'VERSION "shape-compliance protocol v%d"' % PROTOCOL_VERSION,
+        'VERSION "shape-compliance protocol v%d.%d"' % (PROTOCOL_VERSION, PROTOCOL_MINOR),
         "",
         "NS_ :",
         "\tCM_",
@@ -126,19 +128,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError
     except ValueError:
         ap.error(f"--nodes {args.nodes!r}: expected FIRST-LAST within 1-{MAX_NODE}")
-    text = generate(range(first, last + 1))
-    if args.check:
-        current = args.output.read_text() if args.output.exists() else ""
-        if current != text:
-            print(f"{args.output} is out of date: run python -m sea_modules.protocol.dbc",
-                  file=sys.stderr)
-            return 1
-        print(f"{args.output} is up to date")
-        return 0
-    args.output.write_text(text)
-    print(f"wrote {args.output} ({len(text)} bytes)")
-    return 0
-
+    return write_or_check(args.output, generate(range(first, last + 1)),
+                          "python -m sea_modules.protocol.dbc", args.check)
 
 if __name__ == "__main__":
     sys.exit(main())

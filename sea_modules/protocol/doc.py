@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .frames import FRAMES
+from .frames import FRAMES, READINGS
+from .generated import write_or_check
 from .layout import TYPES
 from .registers import REGISTERS
 
@@ -62,15 +63,25 @@ def tables() -> str:
             for key, tail in spec.mux.cases.items():
                 out += _rows(tail, offset, f"{spec.mux.selector} {int(key)}")[0]
         out.append("")
-    out += ["### Registers", "",
+    out += ["### Per-cycle readings", "",
+            "What a module reports at a SYNC, by name: the host's feedback has a column of each "
+            "(docs/observation.md).", "",
+            "| reading | frame | fields | unit | scale | axes | a module may lack it | "
+            "scheduled by | meaning |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in READINGS:
+        out.append(f"| `{r.name}` | {r.frame.name} | {', '.join(r.fields)} | {r.unit} | "
+                   f"{_num(r.scale)} | {r.axes} | {'yes' if r.optional else 'no'} | "
+                   f"{r.divider or 'every SYNC'} | {r.comment} |")
+    out += ["", "### Registers", "",
             "| address | name | type | scale | unit | accepted range | power-on | access | "
-            "meaning |", "|---|---|---|---|---|---|---|---|---|"]
+            "since | meaning |", "|---|---|---|---|---|---|---|---|---|---|"]
     for r in REGISTERS:
         f = r.field
         rng = (", ".join(f"{k} {v}" for k, v in sorted(f.choices.items())) if f.choices
                else f"{_num(f.minimum)} .. {_num(f.maximum)}")
         out.append(f"| 0x{r.address:04X} | `{r.name}` | {f.type} | {_num(f.scale)} | {f.unit} | "
-                   f"{rng} | {_num(r.default)} | {'rw' if r.writable else 'ro'} | {f.comment} |")
+                   f"{rng} | {_num(r.default)} | {'rw' if r.writable else 'ro'} | "
+                   f"v1.{r.since} | {f.comment} |")
     return "\n".join(out) + "\n"
 
 
@@ -84,18 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m sea_modules.protocol.doc")
     ap.add_argument("--check", action="store_true")
     args = ap.parse_args(argv)
-    current = DOC.read_text()
-    new = render(current)
-    if args.check:
-        if new != current:
-            print(f"{DOC} is out of date: run python -m sea_modules.protocol.doc",
-                  file=sys.stderr)
-            return 1
-        return 0
-    DOC.write_text(new)
-    print(f"wrote {DOC}")
-    return 0
-
+    return write_or_check(DOC, render(DOC.read_text()), "python -m sea_modules.protocol.doc",
+                          args.check)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,17 +1,27 @@
-"""The frame table of protocol v1: the one place that defines every frame (docs/protocol.md).
+"""The frame table of protocol v1.1: the one place that defines every frame and every
+per-cycle reading (docs/protocol.md).
 
-The struct/numpy codecs, the shipped DBC and `docs/protocol.md`'s tables all come from here.
+The struct/numpy codecs, the shipped DBC, `docs/protocol.md`'s tables, the simulated
+firmware's C layout (sim/module/protocol.h) and everything that handles a cycle's readings by
+name (READINGS: docs/observation.md) all come from here.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from .constants import MAX_NODE, ConfigOp, ConfigStatus, FaultCode, Nmt, State, TelemetryPage
+from .constants import (
+    MAX_NODE, ConfigOp, ConfigStatus, FaultCode, ImuStatus, Nmt, State, TelemetryPage,
+)
 from .layout import TYPES, Field, FrameSpec, Mux, pad
+from .reading import Reading
 from .registers import REGISTERS
 
 RAD4 = 1e-4  # GROUP_POS and FEEDBACK position resolution
+# IMU resolutions: an MPU-6000's 16 bits at its +-2000 deg/s and +-8 g ranges, rounded (a
+# module knocked against a peg turns at 16 rad/s for a period: the +-1000 deg/s range clips it)
+GYRO_SCALE = 1e-3  # rad/s: +-32.8 rad/s (1877 deg/s)
+ACCEL_SCALE = 2.5e-3  # m/s^2: +-81.9 m/s^2 (8.4 g)
 U32_FULL = dict(raw_min=0, raw_max=0xFFFFFFFF)
 
 
@@ -74,6 +84,27 @@ POS_CMD = FrameSpec(
      Field("torque_ff", "i16", 1e-3, "N.m", "torque feed-forward")),
     "full-resolution setpoint with feed-forward, for one module",
 )
+
+
+def _imu(name: str, function: int, scale: float, unit: str, what: str) -> FrameSpec:
+    """An IMU frame of protocol v1.1: three axes of the module's own frame, which of them
+    saturated, and the cycle echo (docs/protocol.md, "The IMU")."""
+    return FrameSpec(
+        name, function, "module", "node",
+        tuple(Field(f"{name.split('_')[1].lower()}_{axis}", "i16", scale, unit,
+                    f"{what} about the module's {axis} axis" if unit == "rad/s" else
+                    f"{what} along the module's {axis} axis") for axis in "xyz")
+        + (Field("saturated", "u8", comment="axes at the end of their range (ImuStatus)",
+                 raw_min=0, raw_max=int(max(ImuStatus)) * 2 - 1),
+           Field("cycle", "u8", comment="echo of the SYNC cycle")),
+        f"since v1.1: {what}, the mean since the last sample, at SYNC, every imu_divider SYNCs "
+        "(after FEEDBACK)",
+    )
+
+
+IMU_GYRO = _imu("IMU_GYRO", 0x6, GYRO_SCALE, "rad/s", "angular velocity")
+IMU_ACCEL = _imu("IMU_ACCEL", 0x7, ACCEL_SCALE, "m/s^2",
+                 "specific force (acceleration less gravity: +9.81 up at rest)")
 _page = Field("page", "u8", choices=_names(TelemetryPage))
 TELEMETRY = FrameSpec(
     "TELEMETRY", 0x5, "module", "node",
@@ -133,9 +164,30 @@ ID_RSP = FrameSpec(
 )
 
 FRAMES: tuple[FrameSpec, ...] = (
-    NMT, SYNC, FAULT, GROUP_POS, FEEDBACK, POS_CMD, TELEMETRY, CONFIG_RSP, CONFIG_REQ, HEARTBEAT,
-    ID_ASSIGN, ID_RSP,
+    NMT, SYNC, FAULT, GROUP_POS, FEEDBACK, POS_CMD, TELEMETRY, IMU_GYRO, IMU_ACCEL, CONFIG_RSP,
+    CONFIG_REQ, HEARTBEAT, ID_ASSIGN, ID_RSP,
 )
+
+# Every per-cycle reading, in the order a module sends the frames that carry them at a SYNC.
+READINGS: tuple[Reading, ...] = (
+    Reading("position", FEEDBACK, ("position",), "joint", comment="output angle"),
+    Reading("deflection", FEEDBACK, ("deflection",), "joint",
+            comment="spring deflection, motor minus output"),
+    Reading("torque", FEEDBACK, ("torque",), "joint", comment="spring torque, k x deflection"),
+    Reading("status", FEEDBACK, ("status",), "bits", comment="status bits (constants.Status)"),
+    Reading("gyro", IMU_GYRO, ("gyro_x", "gyro_y", "gyro_z"), "module", True, "imu_divider",
+            "angular velocity"),
+    Reading("gyro_saturated", IMU_GYRO, ("saturated",), "bits", True, "imu_divider",
+            "gyro axes at the end of their range"),
+    Reading("accel", IMU_ACCEL, ("accel_x", "accel_y", "accel_z"), "module", True,
+            "imu_divider", "specific force"),
+    Reading("accel_saturated", IMU_ACCEL, ("saturated",), "bits", True, "imu_divider",
+            "accelerometer axes at the end of their range"),
+)
+# the frames that carry them, each once, in that order: every one echoes the SYNC's cycle
+CYCLE_FRAMES: tuple[FrameSpec, ...] = tuple(
+    spec for k, spec in enumerate(r.frame for r in READINGS)
+    if all(spec is not r.frame for r in READINGS[:k]))
 
 
 def _build_id_table() -> list[tuple[FrameSpec, int] | None]:

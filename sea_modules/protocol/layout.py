@@ -385,3 +385,4 @@ def _generate_codec(spec: FrameSpec):
     exec(compile(src, f"<codec {spec.name}>", "exec"), ns)
     ns["pack"].__doc__ = f"{spec.name}: ({', '.join(f.name for f in spec.fields)}) -> bytes"
     return ns["pack"], ns["unpack"]
+

@@ -2,7 +2,8 @@
 
 Each register's 4-byte value is fixed point with its own scale; the raw limits are the values a
 module accepts (a write outside them is refused with OUT_OF_RANGE). `default` is the power-on
-value a module starts with (and returns to after NMT reset).
+value a module starts with (and returns to after NMT reset). `since` is the minor version that
+added it: a v1.0 module answers a v1.1 register with UNKNOWN_REGISTER.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .constants import PROTOCOL_VERSION, SafeMode
+from .constants import PROTOCOL_MINOR, PROTOCOL_VERSION, SafeMode, Sensor
 from .layout import Field
 
 
@@ -20,6 +21,7 @@ class Register:
     field: Field
     writable: bool
     default: float
+    since: int = 0  # the protocol's minor version that added it
 
     @property
     def name(self) -> str:
@@ -42,13 +44,15 @@ class Register:
 
 
 def _reg(address: int, name: str, type_: str, scale: float, unit: str, lo: float, hi: float,
-         default: float, writable: bool = True, comment: str = "", choices=None) -> Register:
+         default: float, writable: bool = True, comment: str = "", choices=None,
+         since: int = 0) -> Register:
     return Register(
         address,
         Field(name, type_, scale, unit, comment, raw_min=round(lo / scale),
               raw_max=round(hi / scale), choices=choices),
         writable,
         default,
+        since,
     )
 
 
@@ -62,6 +66,10 @@ REGISTERS: tuple[Register, ...] = (
          "0 own clock (hardware: the host keeps the rate), 1 lockstep (a simulator that steps "
          "one control period per SYNC: the host waits for feedback)",
          choices={0: "OWN", 1: "LOCKSTEP"}),
+    _reg(0x0005, "protocol_minor", "u32", 1, "", 0, 255, PROTOCOL_MINOR, False,
+         "the minor version: 1 for v1.1 (a v1.0 module does not know this register)", since=1),
+    _reg(0x0006, "sensors", "u32", 1, "", 0, 255, int(Sensor.IMU), False,
+         "the optional sensors fitted, bits (constants.Sensor): 1 IMU", since=1),
     _reg(0x0010, "spring_k", "i32", 1e-3, "N.m/rad", 0.1, 1000.0, 20.0,
          comment="series spring stiffness used for torque = k x deflection"),
     _reg(0x0011, "watchdog_ms", "u32", 1, "ms", 5, 10000, 50,
@@ -76,6 +84,10 @@ REGISTERS: tuple[Register, ...] = (
     _reg(0x0017, "telemetry_divider", "u32", 1, "", 0, 255, 0,
          comment="send one TELEMETRY page every N SYNCs (0 = off)"),
     _reg(0x0018, "heartbeat_ms", "u32", 1, "ms", 10, 10000, 100),
+    _reg(0x0019, "imu_divider", "u32", 1, "", 0, 255, 0,
+         comment="send IMU_GYRO and IMU_ACCEL at every SYNC whose cycle is a multiple of N (0 = "
+                 "off; a module without an IMU holds 0 and refuses others as out of range)",
+         since=1),
     _reg(0x0020, "frames_received", "u32", 1, "", 0, U32, 0, False, "frames this module accepted"),
     _reg(0x0021, "frames_invalid", "u32", 1, "", 0, U32, 0, False,
          "frames addressed to this module and dropped (length, id, range)"),

@@ -19,6 +19,7 @@ from ..physics.backend import PhysicsBackend
 from .overlap import Overlapped
 from ..module.firmware import ModuleFirmware
 from ..module.faults import Fault, FaultInjector
+from ..module.imu import ImuErrors
 from ..world.robots import RobotSpec, robot
 from ..physics.backend import ideal_backend
 
@@ -29,7 +30,9 @@ class SimulatedModules:
     def __init__(self, bus: can.BusABC, robot_spec: RobotSpec | str = "snake18", *,
                  backend: PhysicsBackend | None = None, mode: str = "lockstep",
                  rate: float = 100.0, physics_dt: float = 0.001, first_node: int = 1,
-                 faults: Sequence[Fault] = (), fault_seed: int = 0, overlap: bool = False) -> None:
+                 faults: Sequence[Fault] = (), fault_seed: int = 0, overlap: bool = False,
+                 v1_nodes: Sequence[int] = (), imu_less: Sequence[int] = (),
+                 imu_errors: ImuErrors | None = None, imu_seed: int = 0) -> None:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if not rate > 0:
@@ -57,7 +60,9 @@ class SimulatedModules:
                                        self.faults.send if self.faults else self._send,
                                        faults=self.faults, lockstep=mode == "lockstep",
                                        send_all=None if self.faults or not hasattr(
-                                           bus, "send_all") else self._send_all)
+                                           bus, "send_all") else self._send_all,
+                                       v1_nodes=v1_nodes, imu_less=imu_less,
+                                       imu_errors=imu_errors, imu_seed=imu_seed)
         self.frames_sent = 0
         self.send_errors = 0
         self._stop = threading.Event()

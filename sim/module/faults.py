@@ -14,6 +14,8 @@ real module, by module, amount and time window, seeded so that a run can be repe
 | `spike` | N m | the motor-side encoder reads off by VALUE / spring_k: the reported deflection and torque jump by VALUE N m, the position does not |
 | `nosync` | probability | miss each SYNC (no FEEDBACK that cycle) |
 | `latesync` | seconds | hear each SYNC that much later |
+| `imudead` | - | the IMU part stops answering: the module sends no IMU frames (v1.1) |
+| `imustuck` | - | the IMU part freezes: its frames repeat the reading of the window's start |
 
 Spec, as `sea sim --fault` takes it: `KIND:NODES[:VALUE][@START[-END]]`, NODES `3`, `3,5` or
 `all`, times in s of module time (simulated time in lockstep). `drop:3:0.1@2-5` loses a tenth
@@ -37,7 +39,7 @@ PROBABILITY, SECONDS, NEWTON_METRES, NONE = "probability", "seconds", "N m", Non
 KINDS: dict[str, str | None] = {
     "drop": PROBABILITY, "duplicate": PROBABILITY, "corrupt": PROBABILITY, "delay": SECONDS,
     "silent": NONE, "busoff": NONE, "reboot": NONE, "stuck": NONE, "spike": NEWTON_METRES,
-    "nosync": PROBABILITY, "latesync": SECONDS,
+    "nosync": PROBABILITY, "latesync": SECONDS, "imudead": NONE, "imustuck": NONE,
 }
 ONCE = ("reboot",)  # happen at the window's start
 OUTGOING = ("drop", "duplicate", "corrupt")  # act on each frame a module sends, at random
@@ -242,6 +244,25 @@ class FaultInjector:
         if motor is not None:
             changes["motor_angle"] = motor
         return dataclasses.replace(sensors, **changes)
+
+    def imu(self, gyro: np.ndarray, accel: np.ndarray, due: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The IMU readings as a faulty part gives them: a dead one sends nothing (its frames
+        leave `due`), a stuck one repeats the reading of its window's start."""
+        for i, f in enumerate(self.faults):
+            if f.kind not in ("imudead", "imustuck") or not f.active(self.now):
+                continue
+            m = f.mask(self.nodes) & due
+            self.counts[f.kind] += int(m.sum())
+            if f.kind == "imudead":
+                due = due & ~m
+                continue
+            if i not in self._frozen:
+                self._frozen[i] = np.concatenate([gyro, accel], axis=1)
+            frozen = self._frozen[i]
+            gyro, accel = gyro.copy(), accel.copy()
+            gyro[m], accel[m] = frozen[m, :3], frozen[m, 3:]
+        return gyro, accel, due
 
     # ------------------------------------------------------------------ time
     def next_due(self) -> float:

@@ -1,4 +1,4 @@
-"""The module firmware model: protocol v1 as a module implements it (docs/protocol.md).
+"""The module firmware model: protocol v1.1 as a module implements it (docs/protocol.md).
 
 One `ModuleFirmware` runs every simulated module of a robot: per-module state lives in numpy
 arrays, frames are handled one at a time in arrival order, exactly as N separate modules on one
@@ -7,6 +7,10 @@ describes the same behaviour in prose.
 
 Time: `now` is the module clock (simulated time in lockstep, wall time in realtime); it drives
 the watchdog and uptime. Heartbeats are scheduled on the caller's wall clock (`tick`).
+
+Versions: every module speaks v1.1 and carries an IMU, unless it is one of `v1_nodes` (protocol
+v1.0: no IMU frames, and the v1.1 registers unknown) or of `imu_less` (v1.1 without the part:
+`sensors` says 0 and `imu_divider` stays 0).
 """
 
 from __future__ import annotations
@@ -16,13 +20,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from sea_modules.protocol import (
-    CONFIG_REQ, CONFIG_RSP, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, ID_ASSIGN, ID_RSP, NMT,
-    POS_CMD, PROTOCOL_VERSION, REGISTERS, SYNC, ConfigOp, ConfigStatus, FaultCode, InvalidFrame,
-    Nmt, SafeMode, State, classify,
+    CONFIG_REQ, FAULT, FEEDBACK, GROUP_POS, HEARTBEAT, ID_ASSIGN, ID_RSP, NMT, POS_CMD,
+    PROTOCOL_MINOR, PROTOCOL_VERSION, REGISTERS, SYNC, ConfigStatus, FaultCode, InvalidFrame, Nmt,
+    SafeMode, Sensor, State, classify,
 )
-from sea_modules.protocol.registers import BY_ADDRESS
 
 from .firmware_kernel import FirmwareKernel
+from .imu import ImuErrors, ImuModel
+from .registers import Registers
 from .reporting import Reporting
 from .setpoints import Setpoints
 from .signals import LIMP, POSITION, Physics, Sensors
@@ -32,16 +37,26 @@ Send = Callable[[int, bytes], None]
 SendAll = Callable[[list[tuple[int, bytes]]], None]
 
 
-class ModuleFirmware(Supervision, Reporting, Setpoints):
+class ModuleFirmware(Supervision, Reporting, Setpoints, Registers):
     """The firmware of modules `nodes` (node i drives backend joint i)."""
 
     def __init__(self, nodes: Sequence[int], backend: Physics, send: Send,
                  serial_base: int = 0x5EA00000, faults=None, lockstep: bool = False,
-                 send_all: SendAll | None = None) -> None:
+                 send_all: SendAll | None = None, v1_nodes: Sequence[int] = (),
+                 imu_less: Sequence[int] = (), imu_errors: ImuErrors | None = None,
+                 imu_seed: int = 0) -> None:
         self.nodes = np.asarray(nodes, dtype=int)
         if len(self.nodes) != backend.n:
             raise ValueError(f"{len(self.nodes)} nodes for a backend of {backend.n} joints")
         self.n = len(self.nodes)
+        stray = sorted((set(v1_nodes) | set(imu_less)) - set(self.nodes.tolist()))
+        if stray:
+            raise ValueError(f"nodes {stray} are not among the modules "
+                             f"{self.nodes[0]}..{self.nodes[-1]}")
+        # what each module is (kept across reboots): its protocol's minor version, its IMU
+        self.minor = np.where(np.isin(self.nodes, list(v1_nodes)), 0, PROTOCOL_MINOR)
+        self.has_imu = (self.minor > 0) & ~np.isin(self.nodes, list(imu_less))
+        self.imu = ImuModel(self.n, imu_errors, imu_seed)
         self.backend = backend
         self.send = send
         # the frames the modules send at once (FEEDBACK at a SYNC, the heartbeats due): in
@@ -87,6 +102,8 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
             self.config[r.name][mask] = float(r.default)
         self.config["serial_number"][:] = self.serial
         self.config["clock"][:] = self.clock
+        self.config["protocol_minor"][:] = self.minor
+        self.config["sensors"][:] = np.where(self.has_imu, int(Sensor.IMU), 0)
         self.state[mask] = int(State.BOOT)
         self.fault[mask] = 0
         self.safe_watchdog[mask] = False
@@ -100,6 +117,7 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
 
     def _reboot(self, mask: np.ndarray, now: float, wall: float) -> None:
         self._power_on(mask, now)
+        self.imu.power_on(mask, now)
         for i in np.flatnonzero(mask):
             self.frames_invalid[i] = self.frames_received[i] = 0
             self.watchdog_trips[i] = self.commands_refused[i] = 0
@@ -296,45 +314,6 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
         self._heartbeat_ids = (HEARTBEAT.base_id | self.nodes).tolist()
         self._groups: dict[int, list[tuple[int, int]]] = {}  # _group_slots' cache
 
-    def _on_config(self, i: int, data: bytes) -> None:
-        head = CONFIG_REQ.head(data) if len(data) == CONFIG_REQ.length else {}
-        if head.get("op") not in (int(ConfigOp.READ), int(ConfigOp.WRITE)):
-            self.frames_invalid[i] += 1
-            return
-        self.frames_received[i] += 1
-        op, address = head["op"], head["register"]
-        reg = BY_ADDRESS.get(address)
-        if reg is None:
-            return self._config_reply(i, ConfigStatus.UNKNOWN_REGISTER, address, None)
-        status = ConfigStatus.OK
-        if op == ConfigOp.WRITE:
-            raw = CONFIG_REQ.decode_raw(data)[1][2]
-            if not reg.writable:
-                status = ConfigStatus.READ_ONLY
-            elif self.state[i] != int(State.DISABLED):
-                status = ConfigStatus.WRONG_STATE
-            elif not reg.field.valid(raw):
-                status = ConfigStatus.OUT_OF_RANGE
-            else:
-                self.config[reg.name][i] = reg.field.to_physical(raw)
-        self._config_reply(i, status, address, reg)
-
-    def _register_value(self, i: int, name: str) -> float:
-        counters = {"frames_received": self.frames_received, "frames_invalid": self.frames_invalid,
-                    "watchdog_trips": self.watchdog_trips,
-                    "commands_refused": self.commands_refused}
-        return float(counters[name][i]) if name in counters else float(self.config[name][i])
-
-    def _config_reply(self, i: int, status: ConfigStatus, address: int, reg) -> None:
-        fid = CONFIG_RSP.frame_id(int(self.nodes[i]))
-        if reg is None:
-            payload = CONFIG_RSP.encode(status=int(status), register=address, value_raw=0)
-        else:
-            value = self._register_value(i, reg.name)
-            payload = CONFIG_RSP.encode(status=int(status), register=address,
-                                        **{reg.name: value})
-        self.send(fid, payload)
-
     # ------------------------------------------------------------------ SYNC
     def sense(self) -> Sensors:
         """The sensors as the module's encoders read them (a fault may falsify them)."""
@@ -349,8 +328,9 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
         return True
 
     def sync(self, heard: np.ndarray, data: bytes, now: float, wall: float) -> None:
-        """The modules in `heard` act on SYNC(data): supervise, sample, answer FEEDBACK and
-        TELEMETRY, then apply their latched setpoints. Also the way in for a late SYNC."""
+        """The modules in `heard` act on SYNC(data): supervise, sample, answer FEEDBACK,
+        TELEMETRY and the IMU frames due, then apply their latched setpoints. Also the way in
+        for a late SYNC."""
         self.frames_received[heard] += 1
         self.cycle[heard] = data[0]
         self.syncs[heard] += 1
@@ -359,6 +339,7 @@ class ModuleFirmware(Supervision, Reporting, Setpoints):
             sensors = self.sense()  # a trip has just changed the servo
         self._send_feedback(sensors, heard)
         self._send_telemetry(sensors, heard)
+        self._send_imu(heard, data[0], now)
         self.fresh_setpoint[heard] = False
         self._apply()  # then apply the latched setpoint
 

@@ -1,5 +1,6 @@
-"""The firmware's per-SYNC arithmetic, compiled (sim/module/_firmware.c), for
-`sim.module.firmware`.
+"""The firmware's per-SYNC arithmetic, compiled (sim/module/_firmware.c, whose states,
+status bits and FEEDBACK layout come from the frame table's generated header,
+sea_modules/sea_protocol.h), for `sim.module.firmware`.
 
 At every SYNC each module supervises itself, answers FEEDBACK and applies its setpoint. In
 numpy that is some sixty calls on arrays of 18, about 150 us a SYNC on this project's machine
@@ -27,10 +28,6 @@ except ImportError:  # no C compiler at install: the numpy path does it all
     _firmware = None
 
 _F64, _I64, _BOOL = np.dtype(np.float64), np.dtype(np.int64), np.dtype(np.bool_)
-_SCALES = np.array([FEEDBACK.field(n).scale for n in ("position", "deflection", "torque")])
-if any((FEEDBACK.field(n).lo, FEEDBACK.field(n).hi) != (-32767, 32767)
-       for n in ("position", "deflection", "torque")):  # what _firmware.c encodes
-    raise ImportError("FEEDBACK's value fields are not the int16 +-32767 the kernel encodes")
 
 
 def available() -> bool:
@@ -69,10 +66,10 @@ class FirmwareKernel:
         if not (self.on and _sensors_fit(sensors)):
             return None
         fw = self.fw
-        payload = bytearray(8 * fw.n)
+        payload = bytearray(FEEDBACK.length * fw.n)
         if not _firmware.feedback(payload, sensors.output_angle, sensors.motor_angle,
                                   fw.config["spring_k"], fw.state, fw.safe_watchdog, fw.limited,
-                                  sensors.torque_saturated, fw.fresh_setpoint, fw.cycle, _SCALES):
+                                  sensors.torque_saturated, fw.fresh_setpoint, fw.cycle):
             return None
         return bytes(payload)
 

@@ -1,14 +1,19 @@
 """What a module tells the host after a SYNC (part of `sim.module.firmware.ModuleFirmware`): its
-status bits, the FEEDBACK frame (one numpy pass encodes every module's) and the multiplexed
-TELEMETRY pages."""
+status bits, the FEEDBACK frame (one numpy pass encodes every module's), the multiplexed
+TELEMETRY pages, and the IMU frames (v1.1) of the modules whose imu_divider says so."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from sea_modules.protocol import FEEDBACK, TELEMETRY, State, Status, TelemetryPage
+from sea_modules.protocol import (
+    FEEDBACK, IMU_ACCEL, IMU_GYRO, READINGS, TELEMETRY, State, Status, TelemetryPage,
+)
 
 _VALUES = ("position", "deflection", "torque")  # consecutive int16 fields, one pass
+# the IMU frames and the fields of their vector reading (READINGS), in the order they are sent
+_IMU = [(spec, next(r.fields for r in READINGS if r.frame is spec and r.axes == "module"))
+        for spec in (IMU_GYRO, IMU_ACCEL)]
 # the status bits that follow from the state alone, by state
 _STATE_BITS = np.zeros(max(State) + 1, dtype=np.int64)
 _STATE_BITS[int(State.ENABLED)] = int(Status.ENABLED)
@@ -64,3 +69,47 @@ class Reporting:
             }[page]
             self.send(TELEMETRY.frame_id(int(self.nodes[i])),
                       TELEMETRY.encode(page=int(page), cycle=int(self.cycle[i]), **values))
+
+    def _send_imu(self, heard: np.ndarray, cycle: int, now: float) -> None:
+        """IMU_GYRO, then IMU_ACCEL, from each module that heard this SYNC and whose
+        imu_divider divides its cycle (the modules' IMU errors: sim.module.imu; a dead or
+        stuck part: sim.module.faults)."""
+        div = self.config["imu_divider"]
+        if not np.count_nonzero(div):
+            return
+        due = heard & self.has_imu & (div > 0) & (cycle % np.maximum(div, 1).astype(int) == 0)
+        if not due.any():
+            return
+        gyro, accel = self.imu.sample(self.backend.inertial(), due, now)
+        if self.faults is not None:
+            gyro, accel, due = self.faults.imu(gyro, accel, due)
+        rows = np.flatnonzero(due)
+        rec = imu_records(np.stack([gyro[rows], accel[rows]]), cycle)
+        payload, nodes = rec.tobytes(), self.nodes[rows].tolist()
+        k = len(rows)
+        self.send_all([(base | node, payload[8 * (j * k + m):8 * (j * k + m + 1)])
+                       for j, base in enumerate(_IMU_IDS) for m, node in enumerate(nodes)])
+
+
+# The IMU frames' layout, read from the table: three int16 axes, the saturated bits, the cycle
+_IMU_IDS = [spec.base_id for spec, _ in _IMU]
+_IMU_SCALES = np.array([[spec.field(f).scale for f in fields] for spec, fields in _IMU])
+_IMU_HI = np.array([[spec.field(f).hi for f in fields] for spec, fields in _IMU])
+_IMU_DTYPE = np.dtype([("axes", "<i2", (3,)), ("saturated", "u1"), ("cycle", "u1")])
+if any([f.name for f in spec.fields] != list(fields) + ["saturated", "cycle"]
+       or spec.dtype.itemsize != _IMU_DTYPE.itemsize for spec, fields in _IMU):
+    raise ImportError("the IMU frames are not three int16 axes, their saturated bits and the "
+                      "cycle: imu_records encodes that layout")
+
+
+def imu_records(values: np.ndarray, cycle: int) -> np.ndarray:
+    """(2, k, 3) gyro and accelerometer readings -> (2, k) IMU_GYRO and IMU_ACCEL records, at
+    the table's resolution: Field.to_raw's rounding (half to even) and saturation, the axes that
+    saturated flagged (ImuStatus), the cycle echoed."""
+    raw = np.minimum(np.maximum(np.rint(values / _IMU_SCALES[:, None, :]), -_IMU_HI[:, None, :]),
+                     _IMU_HI[:, None, :])
+    rec = np.empty(values.shape[:2], dtype=_IMU_DTYPE)
+    rec["axes"] = raw
+    rec["saturated"] = (np.abs(raw) >= _IMU_HI[:, None, :]) @ np.array([1, 2, 4])
+    rec["cycle"] = cycle
+    return rec

@@ -16,8 +16,9 @@ import numpy as np
 
 from ..module import motor as motor_model
 from ..module.motor import SeaMotors
-from ..module.signals import Sensors
+from ..module.signals import Inertial, Sensors
 from ..world.robots import RobotSpec
+
 
 class PhysicsBackend(ABC):
     """N series-elastic joints in some world."""
@@ -38,6 +39,11 @@ class PhysicsBackend(ABC):
     @abstractmethod
     def sense(self) -> Sensors:
         """Sample the sensors now."""
+
+    def inertial(self) -> Inertial:
+        """The motion each module's IMU feels now (by default: lying still on level ground,
+        as the ideal joints' modules do, which have no world to move in)."""
+        return Inertial.at_rest(self.n)
 
     def begin_step(self, dt: float) -> None:
         """`step(dt)`, which may still be running in a thread of its own when this returns:

@@ -24,6 +24,11 @@ class GroundTruth(ABC):
         """The module centres now, head first: (N, 2) in the plane, (N, 3) in 3-D."""
 
     @abstractmethod
+    def module_rotations(self) -> np.ndarray:
+        """Each module's frame in the world now, head first: (N, 3, 3), columns its x (towards
+        the head), y and z (up when it lies flat) axes; the IMU's axes (sim.module.signals)."""
+
+    @abstractmethod
     def centre_of_mass(self) -> np.ndarray:
         """The whole robot's centre of mass now, m."""
 

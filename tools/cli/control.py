@@ -105,6 +105,7 @@ def options() -> argparse.ArgumentParser:
                         "messages a cycle)")
     live.add_options(p)
     _steering_options(p)
+    _imu_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none unless standard error is a terminal)")
@@ -120,6 +121,34 @@ def _steering_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--command-sync", type=float, default=None, metavar="PERIOD",
                    help="with --command-socket: wait every PERIOD s of the run's clock for a "
                         "planner's `step` (lockstep planning; docs/daemon.md, \"Steering\")")
+
+
+def _imu_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("the IMUs (protocol v1.1; docs/estimation.md)")
+    g.add_argument("--imu-divider", type=int, default=1, metavar="N",
+                   help="IMU frames every N SYNCs from every module that has an IMU (1: every "
+                        "cycle; 0: off, and no estimate of the body's heading)")
+    g.add_argument("--still", type=float, default=1.0, metavar="S",
+                   help="with IMU frames: seconds the robot lies still, disabled, before it is "
+                        "enabled, while the estimator calibrates the gyros (1)")
+    g.add_argument("--chain", default=None,
+                   help="the estimator's kinematic chain: snake18 (the 3-D body, the default "
+                        "on a bus) or snake18-planar (the planar world's)")
+    g.add_argument("--sim-v1", default="", metavar="NODES",
+                   help="with --sim: these modules speak protocol v1.0 (no IMU), e.g. 3,5")
+    g.add_argument("--sim-no-imu", default="", metavar="NODES",
+                   help="with --sim: these v1.1 modules have no IMU fitted")
+    g.add_argument("--imu-seed", type=int, default=0, help="seed of the simulated IMUs' noise")
+
+
+def node_list(text: str, option: str) -> tuple[int, ...]:
+    """`3,5` -> (3, 5); a ValueError names the option and what a list looks like."""
+    if not text:
+        return ()
+    try:
+        return tuple(int(n) for n in text.split(","))
+    except ValueError:
+        raise ValueError(f"{option} {text!r}: node ids separated by commas, e.g. 3,5") from None
 
 
 def load_controller(spec: str | None, robot: str
@@ -215,7 +244,14 @@ def run(args: argparse.Namespace) -> int:
     if args.log:
         args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
     watchdog = args.watchdog_ms if args.watchdog_ms is not None else default_watchdog_ms(args.rate)
-    sim = Embedded(args.sim, faults=faults, fault_seed=args.fault_seed) if args.sim else None
+    if (args.sim_v1 or args.sim_no_imu) and not args.sim:
+        raise ValueError("--sim-v1 and --sim-no-imu are for the embedded simulator (--sim)")
+    if args.imu_divider < 0 or not args.still >= 0:
+        raise ValueError("--imu-divider is 0 or more, --still a non-negative number of seconds")
+    sim = Embedded(args.sim, faults=faults, fault_seed=args.fault_seed,
+                   v1_nodes=node_list(args.sim_v1, "--sim-v1"),
+                   imu_less=node_list(args.sim_no_imu, "--sim-no-imu"),
+                   imu_seed=args.imu_seed) if args.sim else None
     session = Session(controller, args.robot, sim=sim, bus=args.bus, rate=args.rate,
                       duration=args.duration, ramp=args.ramp, realtime=args.realtime,
                       lockstep=args.lockstep, lost_after=args.lost_after,
@@ -224,7 +260,8 @@ def run(args: argparse.Namespace) -> int:
                                                  controller.n_joints, watchdog),
                       log=args.log, can_log=not args.no_can_log, live=live.address(args),
                       can_frames=args.can_frames, command_socket=args.command_socket,
-                      command_sync=args.command_sync, steering=steering)
+                      command_sync=args.command_sync, steering=steering,
+                      imu_divider=args.imu_divider, still=args.still, chain=args.chain)
     if args.command_socket:
         print(f"sea control: steering commands on {args.command_socket} (sea steer --socket "
               f"{shlex.quote(args.command_socket)} kappa=0.2)", file=sys.stderr, flush=True)
@@ -273,6 +310,10 @@ def _print(s: dict, prog: str = "control") -> None:
     if s.get("faults"):
         print(f"  faults injected: {_counts(s['faults'])}; frames lost: "
               f"{_counts(s.get('frames_lost', {})) or 'none'}")
+    imu = s.get("imu")
+    if imu and imu["lacking"]:  # said where it matters: a module runs without its IMU
+        print("  without an IMU: " + ", ".join(f"node {n} ({why})"
+                                              for n, why in imu["lacking"].items()))
     if s["log"]:
         print(f"  log: {s['log']}")
 

@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="instead: a planner steers nine-windows through the command channel "
                         "to the goal X,Y m from the start (on pegs:1100 unless --world), and "
                         "the run's picture is saved beside the log")
+    p.add_argument("--imu-divider", type=int, default=1, metavar="N",
+                   help="the modules' IMU frames every N SYNCs, and the estimate of the "
+                        "body's heading from them (1; 0: off, as sea control)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -95,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
     from ..experiments.fig10 import _ended
     from .log import render_log
     argv = ["--sim", args.world, "--controller", args.controller,
-            "--duration", str(args.duration), "--log", args.log, "--ramp", "2"]
+            "--duration", str(args.duration), "--log", args.log, "--ramp", "2",
+            "--imu-divider", str(args.imu_divider)]
     argv += ["--json"] * args.json + ["--quiet"] * args.quiet
     run_args = control.options().parse_args(argv)
     run_args.prog = "demo"

@@ -74,6 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "N s/m a module (the Coulomb-plus-viscous sleeve law, issue 31)")
     p.add_argument("--floor-friction", type=float,
                    help="fig2, fig5: the floor's Coulomb coefficient (0.05; the peg board's is 0.25)")
+    p.add_argument("--imu-divider", type=int, metavar="N", help="fig10: IMU frames every N "
+                   "SYNCs (0 off; default: on only for controllers that read them)")
     p.add_argument("--cycles", type=int, help="calibrate: whole cycles measured (8)")
     p.add_argument("--write", action="store_true",
                    help="calibrate: write tools/experiments/friction_offsets.json")
@@ -102,15 +104,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 # the physics each experiment runs on (the [sim] extra); every one draws with matplotlib
-ENGINES = {"fig6": ("mujoco",), "fig7": ("mujoco",), "fig9": ("mujoco",)}
+ENGINES = {"fig6": ("mujoco",), "fig7": ("mujoco",), "fig9": ("mujoco",),
+           "imu": ("pymunk", "mujoco")}
 
-ONLY = {"trials": ("fig10", "fig7", "sweep", "goal", "adapt"),
+ONLY = {"trials": ("fig10", "fig7", "sweep", "goal", "adapt", "imu"),
         "seed": ("fig10", "fig7", "sweep", "goal", "adapt"),
-        "time": ("fig10", "fig9", "fig6", "fig7", "sweep", "goal", "adapt"),
+        "time": ("fig10", "fig9", "fig6", "fig7", "sweep", "goal", "adapt", "imu"),
         "controllers": ("fig10", "sweep", "fig7"), "floor_friction": ("fig2", "fig5"),
         "constants": ("fig10", "fig7", "tune"),
         "physics": ("fig10", "sweep", "goal"), "contact_time": ("fig10", "sweep", "goal"),
-        "floor_drag": ("fig10",),
+        "floor_drag": ("fig10",), "imu_divider": ("fig10",),
         "cycles": ("calibrate",), "write": ("calibrate",), "grid": ("sweep",),
         "axis": ("sweep",), "keep_logs": ("sweep", "tune"), "folder": ("report",),
         "budget": ("tune",), "train_seeds": ("tune",), "judge_seeds": ("tune",)}
@@ -210,16 +213,11 @@ def _print(report: dict) -> None:
         for r in report["comparisons"]:
             print(f"  {r['pair']}: {100 * r['mean_difference']:+.2f} cm/cycle, {r['wins']}/"
                   f"{r['pairs']} boards, p = {r['p_two_sided']:.3f}")
+    module = importlib.import_module(f"tools.experiments.{name}")
+    for line in getattr(module, "lines", lambda report: [])(report):  # its own table's lines
+        print(f"  {line}")
     if name == "fig9":
         for k, v in report["settled_roll_deg"].items():
             print(f"  {k:8s} settled roll {v:.2f} degrees")
-    if name == "calibrate":
-        for r in report["runs"]:
-            without = r["mean_sigma_deviation_without_offset"]
-            print(f"  {r['controller']:17s} F_offset {r['friction_offset']:+.4f}; mean sigma_d "
-                  f"- sigma_0 with it {100 * r['mean_sigma_deviation_with_offset']:+.1f} % of "
-                  f"sigma_0" + (f", without {100 * without:+.1f} %" if without is not None else ""))
-        if report["written"]:
-            print(f"  wrote {report['written']}")
     for f in report.get("files", []):
         print(f"  {f}")

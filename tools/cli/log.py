@@ -18,16 +18,15 @@ import argparse
 import csv
 import json
 import sys
-from collections import defaultdict
 
 import numpy as np
 
-from sea_modules.busload import frame_bits
 from sim.world.progress import period_samples, wave_period
 
 from ..logs.reader import check_whole, checked_log, read_messages, read_metadata
 from ..logs.recover import recover
 from ..logs.render import VIEWS
+from . import busload
 from .bar import frame_bar, wanted
 from .errors import EXIT_OK, EXIT_USAGE
 from .live import add_options as add_live_options
@@ -69,7 +68,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="each frame's message and signals too, by cantools and the installed "
                            "DBC (as `python -m cantools decode --single-line`)")
     dump.set_defaults(func=cmd_candump)
-    load = cmds.add_parser("busload", help="bus utilisation per second, worst-case stuffing")
+    load = cmds.add_parser("busload", help="bus utilisation per second, worst-case stuffing, "
+                           "and the run's schedule: frames a cycle, and what twice its rate needs")
     load.add_argument("file", help=LOG)
     load.add_argument("--bitrate", type=_bitrate, default=1_000_000,
                       help="the bus's bit rate, bit/s (1000000)")
@@ -162,38 +162,34 @@ def frames(path: str):
 
 
 def cmd_candump(args) -> int:
-    """candump -L lines; with --decode, each with its message and signals after ` :: `, as
-    `cantools decode --single-line` gives them, from the installed DBC (sea bus dbc)."""
+    """candump -L lines, stamped as candump stamps them, with the wall clock (the run's start
+    and its clock: the still phase before t = 0 too); with --decode, each with its message and
+    signals after ` :: `, as `cantools decode --single-line` gives them, from the installed DBC
+    (sea bus dbc)."""
     out = sys.stdout
     decode = dbc_decoder() if args.decode else None
+    start_ns = int(read_metadata(checked_log(args.file)).get("time", {}).get("start_ns", 0))
     for t, fid, data in frames(args.file):
-        line = f"({t:.6f}) {args.interface} {fid:03X}#{data.hex().upper()}"
+        ns = start_ns + int(round(t * 1e9))
+        line = f"({ns // 10**9}.{ns % 10**9 // 1000:06d}) {args.interface} {fid:03X}#" \
+               f"{data.hex().upper()}"
         out.write(line + (f" :: {decode(fid, data)}" if decode else "") + "\n")
     return 0
 
 
 
 
-def busload(path: str, bitrate: float) -> list[dict]:
-    bits: dict[int, int] = defaultdict(int)
-    count: dict[int, int] = defaultdict(int)
-    for t, _, data in frames(path):
-        second = int(t)
-        bits[second] += frame_bits(len(data))
-        count[second] += 1
-    return [{"second": s, "frames": count[s], "bits": bits[s],
-             "load_pct": round(100.0 * bits[s] / bitrate, 2)} for s in sorted(bits)]
-
-
 def cmd_busload(args) -> int:
-    rows = busload(args.file, args.bitrate)
+    found = list(frames(args.file))
+    rows = busload.per_second(found, args.bitrate)
+    try:
+        plan = busload.schedule(found, args.bitrate)
+    except ValueError:  # no control cycles logged (a `sea bus dump`, a run killed at once)
+        plan = None
     if args.json:
-        print(json.dumps(rows))
+        print(json.dumps({"seconds": rows, "schedule": plan}))
         return 0
-    print(f"{'second':>6s} {'frames':>7s} {'bits':>8s} {'load %':>7s}   (worst-case stuffing, "
-          f"{args.bitrate / 1e6:g} Mbit/s)")
-    for r in rows:
-        print(f"{r['second']:6d} {r['frames']:7d} {r['bits']:8d} {r['load_pct']:7.2f}")
+    print(busload.text(rows, plan, args.bitrate))
     return 0
 
 

@@ -22,6 +22,7 @@ from ..daemon.embedded import standing_pose
 from ..logs.live_view import live_banner
 from ..logs.run_log import McapLog
 from ..logs.world_feed import SimFeed
+from .control import node_list
 from . import live
 from .pictures import write_pictures
 
@@ -56,6 +57,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(VALUE in N m), silent, busoff, stuck, reboot; e.g. drop:3:0.1@2-5, "
                         "reboot:7@4, delay:2:0.015@1-2; repeatable")
     p.add_argument("--fault-seed", type=int, default=0, help="seed of the faults' randomness")
+    p.add_argument("--v1", default="", metavar="NODES",
+                   help="these modules speak protocol v1.0: no IMU, no v1.1 register (e.g. 3,5)")
+    p.add_argument("--no-imu", default="", metavar="NODES",
+                   help="these v1.1 modules have no IMU fitted")
+    p.add_argument("--imu-seed", type=int, default=0, help="seed of the IMUs' noise")
     p.add_argument("--snapshot", metavar="PNG", help="save a picture of the world on exit")
     p.add_argument("--record", metavar="GIF_OR_PNG",
                    help="record the run: an animated .gif, or a .png strip of moments")
@@ -99,13 +105,15 @@ def run(args: argparse.Namespace) -> int:
         _check(args)
         backend = _world(args)
         faults = [parse_fault(text) for text in args.fault]
+        v1, no_imu = node_list(args.v1, "--v1"), node_list(args.no_imu, "--no-imu")
     except ValueError as exc:
         print(f"sea sim: {exc}", file=sys.stderr)
         return 2
     bus = open_bus(args.bus)
     sim = SimulatedModules(bus, args.robot, mode=args.mode, rate=args.rate,
                            physics_dt=args.physics_dt, first_node=args.first_node,
-                           backend=backend, faults=faults, fault_seed=args.fault_seed)
+                           backend=backend, faults=faults, fault_seed=args.fault_seed,
+                           v1_nodes=v1, imu_less=no_imu, imu_seed=args.imu_seed)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -52,7 +52,8 @@ class Capture:
 
     def __init__(self, log: McapLog, bus, sim, spec: str | None):
         self.loop = None  # the ControlLoop, once it exists: its clock is the log's
-        self.capture = CanCapture(log, lambda: self.loop.t if self.loop else 0.0)
+        self.before = 0.0  # the run's clock before there is a loop (setup), s
+        self.capture = CanCapture(log, lambda: self.loop.t if self.loop else self.before)
         self.bus, self.listener, self.reader = bus, None, None
         self._stop = threading.Event()
         if sim is not None:

@@ -38,9 +38,11 @@ class Embedded:
     fault_seed: int = 0
     running: tuple | None = None
     overlap: bool = True  # a SYNC's physics runs while the loop goes on (sim.bus.overlap): the
-    #   same
-    #   numbers, on a second core; the faster path of the daemon's run in every world family
-    #   (docs/simulator.md, "Speed": bench/overlap_pairs.py)
+    #   same numbers, on a second core; the faster path of the daemon's run in every world
+    #   family (docs/simulator.md, "Speed": bench/overlap_pairs.py)
+    v1_nodes: tuple = ()  # modules of protocol v1.0 (no IMU, no v1.1 registers)
+    imu_less: tuple = ()  # v1.1 modules without an IMU fitted
+    imu_seed: int = 0  # the IMUs' noise (sim.module.imu)
 
 
 def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate: float):
@@ -61,7 +63,9 @@ def embedded_modules(sim: Embedded, robot: str, controller: Controller, *, rate:
         backend.add_push(push)
     bus, modules = pair(lambda end: SimulatedModules(end, spec, backend=backend, rate=rate,
                                                      mode="lockstep", faults=list(sim.faults),
-                                                     fault_seed=sim.fault_seed, overlap=sim.overlap))
+                                                     fault_seed=sim.fault_seed, overlap=sim.overlap,
+                                                     v1_nodes=sim.v1_nodes, imu_less=sim.imu_less,
+                                                     imu_seed=sim.imu_seed))
     return bus, modules, _ground_truth(modules)
 
 

@@ -32,11 +32,9 @@ Around the loop:
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import can
 import numpy as np
@@ -44,9 +42,13 @@ import numpy as np
 from sea_modules.driver import DriverError
 from sea_modules.protocol.constants import Status
 
-from controller.interface import Controller
+from controller.estimation import ChassisEstimator
+from controller.interface import Controller, check_controller
 
+from ..logs.channels import joints_message
+from .config import LoopConfig, LoopResult
 from .pacing import sleep_until
+from .sensing import Sensing
 from .stats import LoopStats
 
 TRIPPED = int(Status.FAULT | Status.ESTOP | Status.WATCHDOG)
@@ -57,77 +59,15 @@ Sink = Callable[[str, float, dict], None]  # (topic, time in s, message)
 ENDINGS = ("stop", "tripped", "lost", "bus", "controller", "error")
 
 
-@dataclass(frozen=True)
-class Limits:
-    """Per-module limits the host applies to its setpoints and to the feedback it trusts: the
-    modules' own position_min, position_max, speed_limit and torque_limit registers."""
-
-    position_min: np.ndarray
-    position_max: np.ndarray
-    speed_limit: np.ndarray  # rad/s
-    torque_limit: np.ndarray  # N m
-
-    @classmethod
-    def read(cls, group) -> "Limits":
-        """Read them from the modules of `group` (a ModuleGroup)."""
-        def column(name: str) -> np.ndarray:
-            values = group.read_all(name)
-            return np.array([values[n] for n in group.nodes])
-        return cls(*(column(name) for name in
-                     ("position_min", "position_max", "speed_limit", "torque_limit")))
-
-
-def default_lost_after(rate: float, watchdog_ms: float) -> int:
-    """Cycles of missing feedback after which a module is lost: as long as the modules' own
-    watchdog (the patience they give the host), and never fewer than 3."""
-    return max(3, math.ceil(watchdog_ms * rate / 1000.0 - 1e-9))
-
-
-@dataclass
-class LoopConfig:
-    rate: float = 100.0
-    mode: str = "lockstep"  # or "realtime"
-    duration: float = 10.0  # s of control, ramps excluded; inf: until stopped
-    ramp: float = 2.0  # s, in and out
-    lost_after: int = 5  # consecutive cycles without usable feedback that make a module lost
-    feedback_fraction: float = 0.8  # realtime: feedback deadline as a fraction of the period
-    lockstep_timeout: float = 2.0  # s, lockstep: how long a feedback may take at all
-    limits: Limits | None = None  # host-side setpoint and torque limits (None: none)
-    implausible: float = 1.5  # torque beyond this x torque_limit is not believed
-    # a run that skipped more than this fraction of its periods, or lacked usable feedback for
-    # more than this fraction of its module-cycles, failed: it did not run the controller at
-    # its rate (`sea control --max-overrun-fraction`)
-    max_overrun_fraction: float = 0.05
-
-    def check(self) -> None:
-        if self.mode not in ("lockstep", "realtime"):
-            raise ValueError(f"mode must be lockstep or realtime, not {self.mode!r}")
-        if not self.rate > 0:
-            raise ValueError(f"rate must be positive, not {self.rate}")
-        if not self.duration > 0 or not self.ramp >= 0:
-            raise ValueError("duration must be positive and ramp non-negative")
-        if self.lost_after < 1:
-            raise ValueError(f"lost_after must be at least 1, not {self.lost_after}")
-        if not 0 <= self.max_overrun_fraction <= 1:
-            raise ValueError("max_overrun_fraction must be in 0..1, not "
-                             f"{self.max_overrun_fraction}")
-
-
-@dataclass
-class LoopResult:
-    ok: bool
-    reason: str  # "finished", "stopped", "lost module ..."
-    stats: LoopStats
-    sim_time: float
-
-
 class ControlLoop:
     """Runs `controller` on the modules of `group` (a `sea_modules.ModuleGroup`)."""
 
     def __init__(self, group, controller: Controller, config: LoopConfig, *,
                  sink: Sink | None = None, on_ready: Callable[[], None] | None = None,
-                 on_alive: Callable[[], None] | None = None):
+                 on_alive: Callable[[], None] | None = None,
+                 estimator: ChassisEstimator | None = None):
         config.check()
+        check_controller(controller)
         if len(group.nodes) != controller.n_joints:
             raise ValueError(f"the controller drives {controller.n_joints} joints, the bus has "
                              f"{len(group.nodes)} modules")
@@ -138,6 +78,11 @@ class ControlLoop:
         self.dt = 1.0 / config.rate
         self.t = 0.0
         self._names = [f"module {n}" for n in group.nodes]  # /joints' arrays, by node id
+        self.sensing = Sensing(estimator, tuple(group.nodes), self.event)
+        if self.sensing.on:  # the still phase runs before t = 0
+            self.t = -max(1, int(round(config.still * config.rate))) * self.dt
+        self._since = self.dt  # s since the last cycle's SYNC
+        self.still_time = 0.0  # s the still phase took (before t = 0)
 
     # ------------------------------------------------------------------ helpers
     def event(self, kind: str, text: str, level: str = "info", **extra) -> None:
@@ -236,6 +181,8 @@ class ControlLoop:
                 try:
                     fb = self._cycle(setpoints)
                 except (DriverError, can.CanError, OSError) as exc:  # the bus or its peer died
+                    if getattr(exc, "log_unwritable", False):  # the log, met in the raw
+                        raise  # frames' tap: the environment's, not the bus's (run_log)
                     failed = self._bus_lost(exc)
                 else:
                     setpoints = self._sent  # as limited and sent
@@ -247,7 +194,9 @@ class ControlLoop:
             if realtime:
                 behind = time.perf_counter() - (deadline + dt)
                 skipped = max(0, int(behind // dt) + 1) if behind > 0 else 0
-            theta_d = ctl.step(-self._torque, dt * (1 + skipped))
+            obs = self.sensing.observe(fb, -self._torque, self._since)
+            theta_d = ctl.step(obs, dt * (1 + skipped))
+            self._since = dt * (1 + skipped)
             done = time.perf_counter()
             self._record(k, fb, setpoints, start, done, deadline if realtime else None,
                          last_start, skipped)
@@ -270,12 +219,14 @@ class ControlLoop:
     def _start(self) -> tuple[np.ndarray, np.ndarray]:
         """Enable the modules where they stand; (their pose, the controller's first setpoints)."""
         ctl, c = self.controller, self.config
-        self._has_mode = isinstance(getattr(ctl, "mode", None), dict)
+        self._has_mode = ctl.mode is not None
         n = ctl.n_joints
         self._missing_run = np.zeros(n, dtype=int)
         self._torque = np.zeros(n)
         self._sent = None  # the setpoints last sent, for the host's rate limit
         self._tally = {"missing": 0, "implausible": 0, "limited": 0}  # this cycle's, till counted
+        if self.sensing.on:
+            self._still()
         self.group.enable()
         began = time.perf_counter()
         first = self._cycle(np.full(n, np.nan), limit=False)  # where the joints stand
@@ -287,6 +238,23 @@ class ControlLoop:
         if self.on_ready:
             self.on_ready()
         return start_pose, theta_d
+
+    def _still(self) -> None:
+        """The still phase: SYNCs alone, for `still` seconds, with the modules disabled (limp,
+        where they were put down), their IMU samples to the estimator; on the realtime clock
+        in a realtime run. It comes before the run's t = 0: its cycles are at negative t."""
+        c = self.config
+        cycles = max(1, int(round(c.still * c.rate)))
+        t0 = time.perf_counter()
+        for k in range(cycles):
+            self.t = (k - cycles) * self.dt
+            if c.mode == "realtime":
+                sleep_until(t0 + k * self.dt)
+            fb = self.group.cycle(None, timeout=self._timeout())
+            self.sensing.still(fb)
+        self.t = 0.0
+        self.still_time = cycles * self.dt
+        self.sensing.start(fb, self.still_time)
 
     def _not_finite(self, setpoints: np.ndarray) -> LoopResult | None:
         """A safe stop for a controller output that is not finite (never a "keep" on the wire)."""
@@ -337,6 +305,8 @@ class ControlLoop:
                                 "projected": ctl.projected.tolist()})
         if self._has_mode:  # a gait with a mode of its own (controller.obstacle: unjamming)
             self.sink("/mode", t, ctl.mode)
+        for topic, message in self.sensing.messages(fb, self._names):
+            self.sink(topic, t, message)
         self._count({"cycle": k, "phase": "run", "execution": done - start,
                      "realtime": deadline is not None,
                      "lateness": (start - deadline) if deadline is not None else 0.0,
@@ -345,11 +315,8 @@ class ControlLoop:
 
     def _joints(self, t: float, setpoints, fb, phase: str) -> None:
         """A cycle's /joints record: the setpoints sent and the feedback, by module."""
-        self.sink("/joints", t, {"names": self._names, "setpoint": setpoints.tolist(),
-                                 "position": fb.position.tolist(),
-                                 "deflection": fb.deflection.tolist(),
-                                 "torque": fb.torque.tolist(), "status": fb.status.tolist(),
-                                 "fresh": fb.fresh.tolist(), "phase": phase})
+        self.sink("/joints", t, joints_message(self._names, fb.values, fb.fresh, phase,
+                                               setpoints))
 
     def _ramp_down(self, setpoints: np.ndarray, realtime: bool, t0: float, k: int) -> None:
         """Blend the setpoints to straight over `ramp`, still watching the feedback."""
@@ -362,6 +329,10 @@ class ControlLoop:
             began = time.perf_counter()
             fb = self._cycle((1.0 - i / steps) * setpoints)
             self._joints(self.t, self._sent, fb, "stop")
+            if self.sensing.on:  # the estimate follows the body to the end
+                self.sensing.observe(fb, -self._torque, dt)
+                for topic, message in self.sensing.messages(fb, self._names):
+                    self.sink(topic, self.t, message)
             self._count({"cycle": k + i - 1, "phase": "stop"}, began, deadline)
             self.t += dt
             if self._lost():

@@ -4,8 +4,6 @@ and enable them, run `ControlLoop`, stop, and finish the log. `Session` holds a 
 
 from __future__ import annotations
 
-import bisect
-
 import json
 import shlex
 import sys
@@ -27,11 +25,13 @@ from sim.world.progress import wave_period
 from ..logs.live_view import live_banner
 from ..logs.run_log import McapLog
 from .. import version
-from ..logs.world_feed import WORLD_RATE, world_message
 from .capture import Capture
 from .commands import CommandServer
 from .embedded import Embedded, embedded_modules
-from .loop import ControlLoop, Limits, LoopConfig, LoopResult, default_lost_after
+from .watch import Ending, sink as _sink
+from .imu import configure_imu
+from .config import Limits, LoopConfig, LoopResult, default_lost_after
+from .loop import ControlLoop
 from .notify import Notifier
 from .progress import Ticker
 from .viewer_steering import SteerFromViewer
@@ -67,6 +67,9 @@ class Session:
     command_socket: str | None = None  # steering commands on this Unix socket
     command_sync: float | None = None  # s: the run waits for a planner's step at each tick
     steering: dict | None = None  # the steering limits (controller.steering.Limit by name)
+    imu_divider: int = 1  # IMU frames every N SYNCs from the modules that have one (0: off)
+    still: float = 1.0  # s still before enabling, for the estimator's gyro calibration
+    chain: str | None = None  # the estimator's kinematic chain (None: the robot's, by world)
 
     def __post_init__(self) -> None:
         if isinstance(self.sim, str):
@@ -113,6 +116,8 @@ def run_session(s: Session, stop: threading.Event | None = None,
         log = _open_log(s, backend, hooks)
         if log and s.can_log:
             capture = Capture(log, bus, sim, s.bus)
+            if s.imu_divider:  # setup comes before the still phase, before the run's t = 0
+                capture.before = -s.still
         return _run(s, bus, sim, backend, log, capture, end, stop, commands)
     finally:
         if commands is not None:
@@ -174,17 +179,11 @@ def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:
         try:
             limits = _setup(group, s.registers)
             mode = s.mode or announced_clock(group)
+            estimator, imu = configure_imu(group, s.imu_divider, s.robot, _engine(s),
+                                           s.chain)
         except DriverError as exc:  # missing modules (the environment: exit 3), modules not
             #   DISABLED (an e-stop latched, a fault) or a register a module refused (exit 1)
-            if log:
-                log.start_clock()
-                log.write("/events", 0.0, {"level": "error", "kind": "setup", "text": str(exc)})
-            missing = isinstance(exc, DiscoveryError)
-            hint = (f"; are they powered, on this bus, at these node ids? `sea bus scan --bus "
-                    f"{s.bus}` lists what answers" if missing and s.bus else "")
-            return {"exit": 3 if missing else 1, "ok": False,
-                    "reason": f"setup: {exc}{hint}", "log": s.log,
-                    "driver": _driver_counts(group.counters())}
+            return _setup_failed(s, log, group, exc)
         lost_after = s.lost_after or default_lost_after(
             s.rate, float(s.registers.get("watchdog_ms", default_watchdog_ms(s.rate))))
         if log:
@@ -192,19 +191,20 @@ def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:
                                        "the modules' clock register"})
         config = LoopConfig(rate=s.rate, mode=mode, duration=s.duration, ramp=s.ramp,
                             lost_after=lost_after, limits=limits,
-                            max_overrun_fraction=s.max_overrun_fraction)
+                            max_overrun_fraction=s.max_overrun_fraction, still=s.still)
         ticker = Ticker(s.rate)
         loop = ControlLoop(group, s.controller, config,
                            sink=_sink(log, backend, s.rate, end, ticker, commands),
-                           on_ready=notify.ready, on_alive=notify.alive)
+                           on_ready=notify.ready, on_alive=notify.alive, estimator=estimator)
         if capture is not None:
             capture.loop = loop
         t_wall = time.perf_counter()
         if log:
-            log.start_clock()  # the loop's t = 0: the log's times count from this wall time
+            _log_start(log, imu, s.still if estimator is not None else 0.0)
         try:
             result = loop.run(stop)
         finally:
+            end.still = loop.still_time
             ticker.finish()
             if commands is not None:
                 commands.finish()
@@ -217,11 +217,41 @@ def _run(s, bus, sim, backend, log, capture, end, stop, commands=None) -> dict:
         group.close()
     summary = _summary(s, s.controller, result, wall, backend, end)
     summary.update(exit=0 if result.ok else 1, lost_after=lost_after, mode=mode,
-                   driver=_driver_counts(counters))
+                   driver=_driver_counts(counters), imu=imu.as_dict())
     if sim is not None and sim.faults is not None:
         summary["faults"] = {k: v for k, v in sim.faults.counts.items() if v}
         summary["frames_lost"] = dict(sim.faults.dropped)
     return summary
+
+
+def _setup_failed(s: Session, log, group, exc: DriverError) -> dict:
+    """The summary of a run whose setup failed, and its event in the log."""
+    if log:
+        log.start_clock()
+        log.write("/events", 0.0, {"level": "error", "kind": "setup", "text": str(exc)})
+    missing = isinstance(exc, DiscoveryError)
+    hint = (f"; are they powered, on this bus, at these node ids? `sea bus scan --bus "
+            f"{s.bus}` lists what answers" if missing and s.bus else "")
+    return {"exit": 3 if missing else 1, "ok": False, "reason": f"setup: {exc}{hint}",
+            "log": s.log, "driver": _driver_counts(group.counters())}
+
+
+def _log_start(log: McapLog, imu, still: float) -> None:
+    """The log's clock and its first event: the run's t = 0 is the first control cycle's
+    wall time, `still` seconds from now (the still phase runs before it, at negative times);
+    the IMUs' setup."""
+    log.start_clock(time.time_ns() + int(round(still * 1e9)))
+    log.write("/events", -still, {"level": "warning" if imu.lacking else "info", "kind": "imu",
+                                  "text": imu.text(), **imu.as_dict()})
+
+
+def _engine(s: Session) -> str | None:
+    """The engine of the session's embedded world (None on a bus: hardware, or a simulator
+    elsewhere)."""
+    if s.sim is None:
+        return None
+    from sim import worlds
+    return worlds.kind(s.sim.world).engine
 
 
 def _setup(group: ModuleGroup, registers: dict) -> Limits:
@@ -269,60 +299,6 @@ def _check_ready(group: ModuleGroup) -> None:
         raise DriverError(f"{err}{hint}") from err
 
 
-class Ending:
-    """Watches the run from the loop's sink: where control ended (the last control cycle
-    before the ramp-out, for the run's metrics), and the session's own end condition."""
-
-    def __init__(self, backend, until, stop: threading.Event):
-        self.backend, self.until, self.stop = backend, until, stop
-        self.reason: str | None = None
-        self.time = 0.0  # s on the run's clock at the end of the last control cycle
-        self._world_time = 0.0  # the world's clock then
-
-    @property
-    def path_len(self) -> int:
-        """The centre-of-mass samples at the end of the last control cycle: those the world
-        had taken by its clock then (a backend samples at every step; reading its clock does
-        not wait for a step under way, sim.bus.overlap, as reading its path would)."""
-        if self.backend is None:
-            return 1
-        return bisect.bisect_right(self.backend.times, self._world_time)
-
-    def control_cycle(self, t: float, cycle: int, every: int) -> None:
-        self.time = t
-        if self.backend is not None:
-            self._world_time = self.backend.time
-            if self.until is not None and self.reason is None and cycle % every == 0:
-                self.reason = self.until(self.backend)
-                if self.reason:
-                    self.stop.set()
-
-
-def _sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker,
-          commands: CommandServer | None = None):
-    """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz (control
-    and ramp-out: its "phase" says which); and the run's end watch."""
-    every = max(1, int(round(rate / WORLD_RATE)))
-
-    def sink(topic: str, t: float, message: dict) -> None:
-        run = topic == "/loop" and message["phase"] == "run"
-        if topic == "/loop":
-            ticker.record(message)
-        if run:  # t is the cycle's start: control has lasted to its end
-            end.control_cycle(t + 1.0 / rate, message["cycle"], every)
-            if commands is not None:  # steering taken between this cycle and the next
-                for record in commands.take(t + 1.0 / rate):
-                    if log is not None:
-                        log.write("/command", t + 1.0 / rate, record)
-        if log is None:
-            return
-        log.write(topic, t, message)
-        if (backend is not None and topic == "/loop" and message["cycle"] % every == 0
-                and message["phase"] != "start"):
-            log.write("/world", t, world_message(backend, message["phase"]))
-    return sink
-
-
 def _metadata(s: Session, backend, extra: dict) -> dict:
     controller = s.controller
     meta = {"run": {"command": shlex.join(sys.argv), "robot": s.robot,
@@ -331,7 +307,7 @@ def _metadata(s: Session, backend, extra: dict) -> dict:
                     "mode": s.mode or "as the modules' clock register says",
                     "rate": s.rate, "version": version(),
                     "parameters": " ".join(controller.names), "ramp": s.ramp,
-                    "omega": getattr(controller, "omega", 0.0),
+                    "omega": controller.omega,
                     "registers": json.dumps(s.registers)},
             "controller": _constants(controller)}
     if s.sim is not None and s.sim.pushes:
@@ -345,7 +321,7 @@ def _metadata(s: Session, backend, extra: dict) -> dict:
 
 def _constants(controller: Controller) -> dict:
     out = {"name": controller.name}
-    dyn = getattr(controller, "dynamics", None)
+    dyn = controller.dynamics
     for attr in ("mass", "damping", "stiffness"):
         if dyn is not None and hasattr(dyn, attr):
             out[attr] = json.dumps(np.asarray(getattr(dyn, attr)).tolist())
@@ -359,7 +335,10 @@ def _summary(s: Session, controller, result: LoopResult, wall: float, backend,
            "control_time_s": round(end.time, 4), "ramp_s": s.ramp, "wall_s": round(wall, 3),
            "loop": result.stats.summary(), "log": s.log}
     if backend is not None:
-        out.update(_movement(backend, controller, s.ramp, end.path_len))
+        moved = _movement(backend, controller, s.ramp + end.still, end.path_len)
+        if "measured_from_s" in moved:  # on the run's clock, whose t = 0 came after the still
+            moved["measured_from_s"] = round(moved["measured_from_s"] - end.still, 9)
+        out.update(moved)
     return out
 
 

@@ -118,3 +118,17 @@ def load_offsets() -> dict[str, float]:
         return json.loads(OFFSETS.read_text())["friction_offset"]
     except FileNotFoundError:
         raise ValueError(f"{OFFSETS} is missing: run `sea experiment calibrate --write`") from None
+
+
+def lines(report: dict) -> list[str]:
+    """The offsets and what they do, as `sea experiment calibrate` prints them."""
+    out = []
+    for r in report["runs"]:
+        without = r["mean_sigma_deviation_without_offset"]
+        out.append(f"{r['controller']:17s} F_offset {r['friction_offset']:+.4f}; mean sigma_d "
+                   f"- sigma_0 with it {100 * r['mean_sigma_deviation_with_offset']:+.1f} % of "
+                   f"sigma_0" + (f", without {100 * without:+.1f} %" if without is not None
+                                 else ""))
+    if report["written"]:
+        out.append(f"wrote {report['written']}")
+    return out

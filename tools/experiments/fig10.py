@@ -82,6 +82,8 @@ def trials(opts) -> list[Trial]:
     tables = constants_of(opts)
     floor = {"physics": physics.of(opts), "contact_time": physics.contact_time_of(opts),
              "floor_drag": physics.floor_drag_of(opts)}
+    if getattr(opts, "imu_divider", None) is not None:  # the IMU frames on (or off) for all
+        floor["imu_divider"] = opts.imu_divider
     boards = [Trial("fig10", f"{c}/seed{s}", {"controller": c, "seed": s, "time": time,
                                               "constants": tables.get(c, {}), **floor},
                     str(opts.out), seconds=time + RAMP)
@@ -151,7 +153,8 @@ def run(trial: Trial) -> dict:
     world = physics.twin(f"pegs:{seed}" if board else "free", engine)
     log = Path(trial.out) / "logs" / f"{c}-{'seed' + str(seed) if board else 'free'}.mcap"
     s = daemon_run(c, constants, world, p["time"] - RAMP, log, ramp=RAMP,
-                   until=_ended if board else None, world_options=physics.world_options(p))
+                   until=_ended if board else None, world_options=physics.world_options(p),
+                   imu_divider=p.get("imu_divider"))
     return {"controller": c, "seed": seed, "world": world, "physics": engine,
             "contact_time_s": p.get("contact_time"), "floor_drag": p.get("floor_drag"),
             **trial_metrics(s, log),

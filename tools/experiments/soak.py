@@ -151,7 +151,8 @@ def _check_session(report: SoakReport, s: dict, log: Path, plan) -> None:
     if joints != s["loop"]["cycles"]:
         report.problems.append(f"{where}: {joints} /joints messages for "
                                f"{s['loop']['cycles']} control cycles")
-    if not events or events[0] != "start" or events[-1] not in ENDINGS:
+    run = events[next((i for i, e in enumerate(events) if e != "imu"), len(events)):]
+    if not run or run[0] != "start" or run[-1] not in ENDINGS:  # after the IMUs' setup
         report.problems.append(f"{where}: events {events} do not start and end the run")
 
 

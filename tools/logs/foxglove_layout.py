@@ -1,6 +1,7 @@
 """The Foxglove layout shipped as `docs/foxglove-layout.json`: a 3-D panel on `/scene`
-following the robot's body frame, plots of sigma_d, F_sigma and the joints' torque (one line
-per index), the loop's lateness and skipped periods, and the Log panel on `/log`. Built with
+following the robot's body frame (the estimated chassis's frame with it), plots of sigma_d,
+F_sigma and the joints' torque (one line per index), the estimated heading and tilt, the loop's
+lateness and skipped periods, and the Log panel on `/log`. Built with
 foxglove-sdk's layout types, so it stays in the format Foxglove imports.
 
     python -m tools.logs.foxglove_layout > docs/foxglove-layout.json
@@ -29,6 +30,8 @@ def layout() -> fl.Layout:
         _plot("sigma_d (shape parameters)", ("/shape.sigma_d", "sigma_d")),
         _plot("F_sigma (force in shape space, eq. 7)", ("/shape.force", "F_sigma")),
         _plot("joint torque, N m", ("/joints.torque", "torque")),
+        _plot("the body's heading and tilt (estimated, rad)", ("/chassis.yaw", "yaw"),
+              ("/chassis.roll", "roll"), ("/chassis.pitch", "pitch"), by_index=False),
         _plot("loop: lateness (s) and skipped periods", ("/loop.lateness", "lateness"),
               ("/loop.skipped", "skipped"), by_index=False),
     ])

@@ -39,6 +39,16 @@ ANSWER_WITHIN = 60.0  # s: the writer opens the file, or finishes it, within thi
 MAGIC = b"\x89MCAP0\r\n"  # an MCAP file starts with it, and a finished one ends with it
 
 
+def unwritable(errno: int, text: str, filename: str | None) -> OSError:
+    """The OSError of a log that cannot be written (its path, the disk; errno's own subclass,
+    FileNotFoundError and the like), marked `log_unwritable`: raised wherever the log is
+    handed a message, inside a control cycle too (the raw frames' tap), it is the
+    environment's failure and not the bus's (tools.daemon.loop)."""
+    err = OSError(errno, text, filename)
+    err.log_unwritable = True
+    return err
+
+
 class McapLog:
     """A run log being written. `write` is cheap; `close` finishes the file and raises if the
     writer failed. `background`: the writer process takes only the cores' idle time (a
@@ -184,7 +194,7 @@ class McapLog:
         except OSError:  # a broken pipe's last bytes
             pass
         if answer.get("errno") is not None:
-            raise OSError(answer["errno"], answer["error"], answer.get("filename"))
+            raise unwritable(answer["errno"], answer["error"], answer.get("filename"))
         what = f"writing {self.path}" if self.path else "the live view"
         why = answer.get("error")
         raise RuntimeError(f"{what} failed: {why or f'the log writer exited with {code}'}")

@@ -14,8 +14,11 @@ joins a live run late, or seeks in a file, has them within that time; entities k
 so each update replaces the last.
 
 `/tf` has `world` -> `body` (the trunk's first solid, or the head module's) and `world` ->
-`module N` (each module's first solid). Poses are (x, y, z, qw, qx, qy, qz); Foxglove's
-quaternions are (x, y, z, w).
+`module N` (each module's first solid); and, where the run estimates it (`/chassis`),
+`world` -> `chassis`: the estimated virtual chassis, drawn at the centre of mass where the
+simulator says where that is (at the origin on hardware), turned by the estimate alone (the
+heading from the start's, the robot put down facing the world's x). Poses are (x, y, z, qw,
+qx, qy, qz); Foxglove's quaternions are (x, y, z, w).
 """
 
 from __future__ import annotations
@@ -71,6 +74,18 @@ def _entity(eid: str, stamp: Timestamp, solids, metadata: dict | None = None) ->
     meta = [KeyValuePair(key=k, value=str(v)) for k, v in (metadata or {}).items()]
     return SceneEntity(timestamp=stamp, frame_id=FRAME, id=eid, metadata=meta,
                        **_primitives(solids))
+
+
+def chassis_transform(ns: int, chassis: dict, at=(0.0, 0.0, 0.0)) -> FrameTransforms:
+    """`world` -> `chassis`: a `/chassis` estimate's roll, pitch and yaw as a frame at `at`."""
+    r, p, y = (0.5 * float(chassis[k]) for k in ("roll", "pitch", "yaw"))
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    q = Quaternion(w=cr * cp * cy + sr * sp * sy, x=sr * cp * cy - cr * sp * sy,
+                   y=cr * sp * cy + sr * cp * sy, z=cr * cp * sy - sr * sp * cy)
+    x, yy, z = (tuple(float(c) for c in at) + (0.0, 0.0, 0.0))[:3]
+    return FrameTransforms(transforms=[FrameTransform(
+        timestamp=stamp_of(ns), parent_frame_id=FRAME, child_frame_id="chassis",
+        translation=Vector3(x=x, y=yy, z=z), rotation=q)])
 
 
 def stamp_of(ns: int) -> Timestamp:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .channels import joints_message
+
 WORLD_RATE = 10.0  # Hz: the world's samples in a log (and the live scene's frame rate)
 
 
@@ -34,8 +36,7 @@ class SimFeed:
         self._next = t + 1.0 / WORLD_RATE
         s = b.sense()
         deflection = np.asarray(s.motor_angle) - np.asarray(s.output_angle)
-        self.log.write("/joints", t, {"names": self.names, "position": s.output_angle.tolist(),
-                                      "deflection": deflection.tolist(),
-                                      "torque": b.motors.torque(s.output_angle).tolist(),
-                                      "phase": "run"})
+        self.log.write("/joints", t, joints_message(
+            self.names, {"position": s.output_angle, "deflection": deflection,
+                         "torque": b.motors.torque(s.output_angle)}, None, "run"))
         self.log.write("/world", t, world_message(b))

@@ -3,11 +3,13 @@ well-known schemas and its WebSocket server, in Rust). `tools.logs.writer_proces
 a process of its own; `tools.logs.run_log.McapLog` is what the daemon writes to.
 
 Channels (docs/daemon.md, "Logs"):
-- ours, JSON with a JSON schema (Foxglove plots them by message path): `/joints`, `/shape`,
-  `/mode`, `/loop`, `/events`, `/can`, `/world` (SCHEMAS);
+- ours, JSON with a JSON schema (Foxglove plots them by message path): `/joints`, `/imu`,
+  `/chassis` (tools/logs/channels.py), `/shape`, `/mode`, `/loop`, `/events`, `/can`, `/world`
+  (SCHEMAS);
 - Foxglove's, protobuf, which its panels know by their exact names: `/scene`
   (`foxglove.SceneUpdate`), `/tf` (`foxglove.FrameTransforms`) and `/com`
-  (`foxglove.PoseInFrame`), built from `/world` and the latest `/joints` (tools/logs/scene.py);
+  (`foxglove.PoseInFrame`), built from `/world` and the latest `/joints` (tools/logs/scene.py),
+  and `/tf`'s `chassis` frame from `/chassis`, with or without a world;
   `/log` (`foxglove.Log`): `/events` again, with its levels, for the Log panel.
 
 Time: log time is the run's clock (s since the loop started: wall time in a realtime run,
@@ -35,19 +37,17 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import Log, LogLevel
 from foxglove.websocket import ServerListener
 
+from .channels import schemas
 from .live_view import LIVE_NAME, start_live
-from .scene import SceneMessages, stamp_of
+from .scene import SceneMessages, chassis_transform, stamp_of
 
+CHASSIS_EVERY = 0.1  # s of the run between the estimated chassis's frames on /tf
 CHUNK = 128 * 1024  # uncompressed bytes a chunk holds: about 0.1 s of a 500 Hz run's log
 
 _ARRAY = {"type": "array", "items": {"type": "number"}}
 _NAMES = {"type": "array", "items": {"type": "string"}}
 SCHEMAS = {
-    "/joints": {"title": "sea.Joints", "type": "object", "properties": {
-        "names": _NAMES, "setpoint": _ARRAY, "position": _ARRAY, "deflection": _ARRAY,
-        "torque": _ARRAY, "status": {"type": "array", "items": {"type": "integer"}},
-        "fresh": {"type": "array", "items": {"type": "boolean"}},
-        "phase": {"type": "string", "description": "run (control) or stop (ramp-out)"}}},
+    **schemas(),  # /joints, /imu and /chassis, from the frame table's readings
     "/shape": {"title": "sea.Shape", "type": "object", "properties": {
         "names": _NAMES, "sigma_0": _ARRAY, "sigma_d": _ARRAY, "force": _ARRAY,
         "projected": _ARRAY}},
@@ -169,6 +169,8 @@ class LogFile:
         self._scenery: SceneMessages | None = None
         self._can_frames = can_frames
         self._joints: dict | None = None
+        self._com_at = (0.0, 0.0, 0.0)  # the latest /world's centre of mass (the chassis's place)
+        self._chassis_at: float | None = None  # run time of the last chassis frame drawn
         self._started = False
         self.start_ns = time.time_ns()
         self._metadata(metadata or {})
@@ -207,10 +209,16 @@ class LogFile:
         ns = self.start_ns + int(round(t * 1e9))
         if topic == "/world":
             poses = message.pop("poses", None)
+            self._com_at = message["com"]
             if poses is not None and self._scenery is not None:
                 self._world(t, ns, poses, message["com"])
         elif topic == "/joints":
             self._joints = message
+        elif topic == "/chassis" and (self._chassis_at is None
+                                      or t - self._chassis_at >= CHASSIS_EVERY - 1e-9):
+            self._chassis_at = t  # the estimated frame on /tf, at a viewer's rate
+            self._tf.log(chassis_transform(ns, message, self._com_at), log_time=ns)
+            self.written += 1
         elif topic == "/events":
             self._log.log(Log(timestamp=stamp_of(ns), level=LEVELS.get(
                 message.get("level", "info"), LogLevel.Unknown), message=message.get("text", ""),

@@ -30,7 +30,7 @@ static PyObject *bind(PyObject *self, PyObject *args)
 /* A period's arguments (see job_parse's comment), with the buffers it holds. */
 typedef struct {
     Py_buffer qpos, qadr, ctrl, k, mocap, slab_z, theta, theta_m, sat, target, vff, vmax, reach,
-        limp;
+        limp, sensordata, imu_adr, imu_sum;
     const void *model;
     void *data;
     int steps;
@@ -42,16 +42,20 @@ typedef struct {
 static void job_release(job_t *j)
 {
     Py_buffer *all[] = {&j->qpos, &j->qadr, &j->ctrl, &j->k, &j->mocap, &j->slab_z, &j->theta,
-                        &j->theta_m, &j->sat, &j->target, &j->vff, &j->vmax, &j->reach, &j->limp};
+                        &j->theta_m, &j->sat, &j->target, &j->vff, &j->vmax, &j->reach, &j->limp,
+                        &j->sensordata, &j->imu_adr, &j->imu_sum};
     for (size_t i = 0; i < sizeof(all) / sizeof(all[0]); i++)
         PyBuffer_Release(all[i]);
 }
 
 /* period(model, data, steps, h, servo_rate, any_limp, qpos, qadr, ctrl, k, mocap, slab_z,
- *        theta, theta_m, sat, target, velocity_ff, speed_limit, reach, limp)
- * qpos, ctrl and mocap are the MjData's own arrays (mocap and slab_z may be empty: no
- * platform; else mocap_pos[0, 2] = slab_z[s] before substep s). theta (n, the joint angles
- * qpos[qadr] on entry and at the end), theta_m and sat are updated in place. */
+ *        theta, theta_m, sat, target, velocity_ff, speed_limit, reach, limp, sensordata,
+ *        imu_adr, imu_sum)
+ * qpos, ctrl, mocap and sensordata are the MjData's own arrays (mocap and slab_z may be
+ * empty: no platform; else mocap_pos[0, 2] = slab_z[s] before substep s). theta (n, the joint
+ * angles qpos[qadr] on entry and at the end), theta_m and sat are updated in place; after each
+ * mj_step, imu_sum[m] += sensordata[imu_adr[m]] (the IMUs' readings summed over the substeps:
+ * sim/physics/mujoco/backend.py averages them). */
 static int job_parse(job_t *j, PyObject *args)
 {
     unsigned long long model, data;
@@ -61,10 +65,11 @@ static int job_parse(job_t *j, PyObject *args)
         PyErr_SetString(PyExc_RuntimeError, "bind() mj_step first");
         return 0;
     }
-    if (!PyArg_ParseTuple(args, "KKiddpw*y*w*y*w*y*w*w*w*y*y*y*y*y*", &model, &data, &j->steps,
-                          &j->h, &servo_rate, &any_limp, &j->qpos, &j->qadr, &j->ctrl, &j->k,
-                          &j->mocap, &j->slab_z, &j->theta, &j->theta_m, &j->sat, &j->target,
-                          &j->vff, &j->vmax, &j->reach, &j->limp))
+    if (!PyArg_ParseTuple(args, "KKiddpw*y*w*y*w*y*w*w*w*y*y*y*y*y*y*y*w*", &model, &data,
+                          &j->steps, &j->h, &servo_rate, &any_limp, &j->qpos, &j->qadr, &j->ctrl,
+                          &j->k, &j->mocap, &j->slab_z, &j->theta, &j->theta_m, &j->sat,
+                          &j->target, &j->vff, &j->vmax, &j->reach, &j->limp, &j->sensordata,
+                          &j->imu_adr, &j->imu_sum))
         return 0;
     j->model = (const void *)(uintptr_t)model;
     j->data = (void *)(uintptr_t)data;
@@ -86,6 +91,16 @@ static int job_parse(job_t *j, PyObject *args)
             PyErr_SetString(PyExc_ValueError, "qadr outside qpos");
             goto fail;
         }
+    Py_ssize_t m = j->imu_adr.len / (Py_ssize_t)sizeof(int64_t);
+    Py_ssize_t ns = j->sensordata.len / (Py_ssize_t)sizeof(double);
+    if (!need(&j->imu_sum, m * (Py_ssize_t)sizeof(double), "imu_sum"))
+        goto fail;
+    const int64_t *sadr = (const int64_t *)j->imu_adr.buf;
+    for (Py_ssize_t i = 0; i < m; i++)
+        if (sadr[i] < 0 || sadr[i] >= ns) {
+            PyErr_SetString(PyExc_ValueError, "imu_adr outside sensordata");
+            goto fail;
+        }
     return 1;
 fail:
     job_release(j);
@@ -99,7 +114,10 @@ static void job_run(job_t *j)
     const double *kk = (const double *)j->k.buf, *z = (const double *)j->slab_z.buf;
     double *mp = (double *)j->mocap.buf;
     sea_motors *motors = &j->motors;
-    Py_ssize_t n = j->n;
+    Py_ssize_t n = j->n, m = j->imu_adr.len / (Py_ssize_t)sizeof(int64_t);
+    const int64_t *sadr = (const int64_t *)j->imu_adr.buf;
+    const double *sens = (const double *)j->sensordata.buf;
+    double *sum = (double *)j->imu_sum.buf;
     for (int s = 0; s < j->steps; s++) {
         if (j->slab_z.len)
             mp[2] = z[s];
@@ -112,6 +130,8 @@ static void job_run(job_t *j)
             th[i] = q[adr[i]];
             sea_backdrive(motors, i, th[i]);
         }
+        for (Py_ssize_t i = 0; i < m; i++)
+            sum[i] += sens[sadr[i]];
     }
 }
 

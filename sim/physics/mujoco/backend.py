@@ -14,7 +14,7 @@ import numpy as np
 
 from ..backend import PhysicsBackend, SplitStep
 from ...world.ground_truth import GroundTruth
-from ...module.signals import Sensors
+from ...module.signals import Inertial, Sensors
 from ...world.solids import Scenery, Solid, matrix_quaternions
 from ...module.motor import SeaMotors
 from ...world.robots import SNAKE18, RobotSpec
@@ -61,6 +61,13 @@ class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
         self._bodies = np.array([self.model.jnt_bodyid[j] for j in jids])
         self._geoms = np.array([int(np.flatnonzero(self.model.geom_bodyid == b)[0])
                                 for b in self._bodies])
+        # each module's IMU: the addresses of its gyro's and accelerometer's 3 values, all the
+        #   gyros' first; the substeps add them up (substeps.py), `inertial` averages the sums
+        self._imu_adr = np.ascontiguousarray(np.concatenate([
+            self.model.sensor_adr[self.model.sensor(f"{prefix(spec)}{kind}{i}").id] + np.arange(3)
+            for kind in ("g", "acc") for i in range(self.n)]), dtype=np.int64)
+        self._imu_sum = np.zeros(len(self._imu_adr))
+        self._imu_steps = 0
         root = [j for j in range(self.model.njnt)
                 if self.model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
         self._root = int(self.model.jnt_bodyid[root[0]]) if root else 0
@@ -100,6 +107,7 @@ class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
         else:
             theta = numpy_period(self, theta, steps, self.physics_dt)
         self._pending = (theta, dt)
+        self._imu_steps += steps
         self.time += steps * self.physics_dt
 
     def finish_step(self) -> None:
@@ -124,6 +132,21 @@ class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
     def sense(self) -> Sensors:
         return self.motors.sensors(self.joint_angles(), self.joint_rates())
 
+    def inertial(self) -> Inertial:
+        """MuJoCo's gyro and accelerometer on each module's IMU site (drives.add_imu),
+        averaged over the physics steps since the last reading, as an IMU's digital filter
+        averages its internal samples down to its output rate (a reading at one instant of
+        the period would alias the gait's fast accelerations into a tilt); with no step
+        since, the last step's."""
+        if self._imu_steps:
+            mean = self._imu_sum / self._imu_steps
+            self._imu_sum[:] = 0.0
+            self._imu_steps = 0
+        else:
+            mean = self.data.sensordata[self._imu_adr]
+        gyro, acc = mean.reshape(2, self.n, 3)
+        return Inertial(gyro.copy(), acc.copy())
+
     # ------------------------------------------------------------------ ground truth
     def spring_torque(self) -> np.ndarray:
         return self.motors.torque(self.joint_angles())
@@ -140,6 +163,10 @@ class MujocoBackend(SplitStep, PhysicsBackend, GroundTruth):
     def module_positions(self) -> np.ndarray:
         """(N, 3) module centres (the centre of each module's first geom)."""
         return self.data.geom_xpos[self._geoms].copy()
+
+    def module_rotations(self) -> np.ndarray:
+        """(N, 3, 3) each module's moving body's frame (its IMU site's)."""
+        return self.data.xmat[self._bodies].reshape(self.n, 3, 3).copy()
 
     def scenery(self) -> Scenery:
         """Every geom but the floor (a viewer draws its own ground) and markers under 5 mm:

@@ -16,7 +16,7 @@ import math
 import mujoco
 
 from ...world.robots import HEXAPOD12, RobotSpec
-from .drives import add_drives
+from .drives import add_drives, add_imu
 from .scene import GROUND_FRICTION, friction
 from .snake_model import SPRING_DAMPING
 
@@ -33,8 +33,10 @@ STANDING_A = 0.5  # eq. (19)'s amplitude the trunk's height is set for
 LEFT_FEET_Y = BODY_HALF[1] + 0.9 * UPPER
 
 
-def _leg(trunk: mujoco.MjsBody, i: int, radius: float, mass: float) -> None:
-    """Leg i: the upper leg on joint 2i at its hip, the shin and foot on joint 2i + 1."""
+def _leg(model: mujoco.MjSpec, trunk: mujoco.MjsBody, i: int, radius: float, mass: float
+         ) -> None:
+    """Leg i: the upper leg on joint 2i at its hip, the shin and foot on joint 2i + 1, each
+    module's IMU at its joint."""
     side = 1.0 if i < 3 else -1.0
     # positive rotation turns the outward leg downward: about -x on the left, +x on the right
     axis = [-side, 0, 0]
@@ -44,10 +46,12 @@ def _leg(trunk: mujoco.MjsBody, i: int, radius: float, mass: float) -> None:
                    friction=friction(SKIN_FRICTION))
     hip = trunk.add_body(name=f"leg{i}", pos=[HIP_X[i % 3], side * BODY_HALF[1], 0])
     hip.add_joint(name=f"j{2 * i}", **hinge)
+    add_imu(hip, model, 2 * i, (0, 0, 0))
     hip.add_geom(name=f"upper{i}", fromto=[0, 0, 0, 0, side * UPPER, 0], size=[radius * 0.6, 0, 0],
                  **capsule)
     shin = hip.add_body(name=f"shin{i}", pos=[0, side * UPPER, 0])
     shin.add_joint(name=f"j{2 * i + 1}", **hinge)
+    add_imu(shin, model, 2 * i + 1, (0, 0, 0))
     shin.add_geom(name=f"lower{i}", fromto=[0, 0, 0, 0, 0, -LOWER], size=[radius * 0.5, 0, 0],
                   **capsule)
     shin.add_geom(name=f"foot{i}", type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[0, 0, -LOWER],
@@ -65,6 +69,6 @@ def hexapod(spec: RobotSpec = HEXAPOD12) -> mujoco.MjSpec:
     trunk.add_geom(name="body", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(BODY_HALF),
                    mass=BODY_MASS, friction=friction(SKIN_FRICTION), rgba=[0.3, 0.3, 0.35, 1])
     for i in range(6):
-        _leg(trunk, i, spec.module_diameter / 2, spec.module_mass)
+        _leg(model, trunk, i, spec.module_diameter / 2, spec.module_mass)
     add_drives(model, spec.n_modules)
     return model

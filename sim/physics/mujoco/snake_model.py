@@ -7,7 +7,8 @@ massless head cap, which hangs from a free joint. Index 0, 2, ... (the odd modul
 docs/simulator.md's 1-based count) turn about the body's z axis (lateral, in the plane of the
 floor), index 1, 3, ... about y (dorsal). Joint i's angle is module i's rotation relative to the
 body in front of it, positive anticlockwise about its axis, as the planar world's. Joint damping
-is the elastic element's loss. Neighbours do not collide with each other.
+is the elastic element's loss. Neighbours do not collide with each other. Each module's IMU sits
+at its centre, its axes the module's (x towards the head, z up when the snake lies flat).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import mujoco
 import numpy as np
 
 from ...world.robots import SNAKE18, RobotSpec
-from .drives import add_drives
+from .drives import add_drives, add_imu
 from .scene import GROUND_FRICTION, friction
 
 SPRING_DAMPING = 0.02  # N m s / rad, the elastic element's loss, as the planar world's
@@ -54,6 +55,7 @@ def snake(spec: RobotSpec = SNAKE18) -> mujoco.MjSpec:
                       fromto=[-r, 0, 0, -L + r, 0, 0], size=[r, 0, 0], mass=m,
                       friction=friction(SKIN_FRICTION),
                       rgba=[0.85 if i % 2 == 0 else 0.95, 0.35, 0.1, 1])
+        add_imu(body, model, i, (-L / 2, 0, 0))  # at the module's centre
         parent = body
     model.add_exclude(bodyname1="head", bodyname2="m0")
     for i in range(spec.n_modules - 1):

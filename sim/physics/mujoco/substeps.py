@@ -1,6 +1,7 @@
 """The substeps of one control period in 3-D: each physics step sets the platform's height,
 runs the motor servo (`SeaMotors.drive`), puts the spring torque k (theta_m - theta) on the
-actuators, calls `mj_step`, reads the joint angles and back-drives the motors.
+actuators, calls `mj_step`, reads the joint angles, back-drives the motors and adds the IMUs'
+readings to their sums (the backend averages them over the period).
 
 Two implementations give the same results, bit for bit (tests/test_mujoco_substeps.py):
 - `numpy_period`, the reference: the motor model in numpy, MuJoCo through its bindings;
@@ -57,6 +58,7 @@ def numpy_period(backend, theta: np.ndarray, steps: int, h: float) -> np.ndarray
         mujoco.mj_step(model, data)
         theta = data.qpos[qadr]
         motors.backdrive(theta)
+        backend._imu_sum += data.sensordata[backend._imu_adr]
     return theta
 
 
@@ -90,7 +92,7 @@ class CompiledPeriod:
         args = (self._model, self._data, steps, h, motors.servo_rate, motors._any_limp, data.qpos,
                 self._qadr, data.ctrl, self._k, mocap, slab, theta, m, motors._sat,
                 motors.target, motors.velocity_ff, motors.speed_limit, motors._reach,
-                motors._limp)
+                motors._limp, data.sensordata, be._imu_adr, be._imu_sum)
         if wait:
             _substeps.period(*args)
         else:

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..backend import PhysicsBackend, SplitStep
 from ...world.ground_truth import GroundTruth
-from ...module.signals import Sensors
+from ...module.signals import GRAVITY, Inertial, Sensors
 from ...world.solids import Scenery, Solid, yaw_lying_quaternions
 from ...module.motor import SeaMotors
 from ...world.robots import SNAKE18, RobotSpec
@@ -63,6 +63,7 @@ class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
         self.record_every = int(record_every)  # keep a picture frame every N steps (0: none)
         self.frames: list[Frame] = [self.frame()] if self.record_every else []
         self._steps = 0
+        self._imu_before: tuple | None = None  # (time, module yaws, module velocities)
 
     def command(self, mode, target, velocity_ff, speed_limit, torque_limit) -> None:
         self.motors.command(mode, target, velocity_ff, speed_limit, torque_limit)
@@ -116,6 +117,40 @@ class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
     def sense(self) -> Sensors:
         return self.motors.sensors(self._theta, self._omega)
 
+    def inertial(self) -> Inertial:
+        """Each module's IMU, at its centre on its link, averaged over the time since the last
+        reading, as an IMU's digital filter averages its internal samples down to its output
+        rate: the link's mean yaw rate about z (its turn over that time); the in-plane specific
+        force, the centre's mean acceleration (its change of velocity over that time), in the
+        module's frame (x along the link towards the head, y to its left); gravity on z. The
+        first reading, with nothing before it, is the rate now and no acceleration."""
+        links = self.world.link_motion()
+        link = self._link_of_module
+        angle, rate = links[link, 0], links[link, 5]
+        c, s = np.cos(angle), np.sin(angle)
+        along = self._module_offsets  # the module's centre from its link's, along the link
+        velocity = links[link, 3:5] + (rate * along)[:, None] * np.stack([-s, c], axis=1)
+        acceleration = np.zeros_like(velocity)
+        before = self._imu_before
+        if before is not None and self.time > before[0]:
+            span = self.time - before[0]
+            acceleration = (velocity - before[2]) / span
+            rate = (angle - before[1]) / span
+        self._imu_before = (self.time, angle, velocity)
+        force = np.stack([c * acceleration[:, 0] + s * acceleration[:, 1],
+                          -s * acceleration[:, 0] + c * acceleration[:, 1],
+                          np.full(self.n, GRAVITY)], axis=1)
+        gyro = np.zeros((self.n, 3))
+        gyro[:, 2] = rate
+        return Inertial(gyro, force)
+
+    @property
+    def _module_offsets(self) -> np.ndarray:
+        """Each module's centre from its link's centre, along the link, m."""
+        L = self.spec.module_length
+        return np.array([o for g in self.world.link_modules
+                         for o in ([0.0] if len(g) == 1 else [L / 2, -L / 2])])
+
     # ------------------------------------------------------------------ ground truth
     def spring_torque(self) -> np.ndarray:
         """k (motor - output) per module, from the physics' own state."""
@@ -134,6 +169,14 @@ class PlanarBackend(SplitStep, PhysicsBackend, GroundTruth):
 
     def module_positions(self) -> np.ndarray:
         return self.world.module_positions()
+
+    def module_rotations(self) -> np.ndarray:
+        """Each module turned about z by its link's angle."""
+        yaw = self.world.link_angles()[self._link_of_module]
+        c, s = np.cos(yaw), np.sin(yaw)
+        out = np.zeros((self.n, 3, 3))
+        out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1], out[:, 2, 2] = c, -s, s, c, 1.0
+        return out
 
     def centre_of_mass(self) -> np.ndarray:
         return self.world.centre_of_mass()

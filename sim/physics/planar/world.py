@@ -67,6 +67,8 @@ SNAKE, PEG = 1, 2  # collision types
 _SPACE_STEP = _chipmunk.lib.cpSpaceStep
 _SET_REST = _chipmunk.lib.cpDampedRotarySpringSetRestAngle
 _STATE = pb.BodyFields.ANGLE | pb.BodyFields.ANGULAR_VELOCITY
+_MOTION = _STATE | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY  # per body: angle, x, y,
+#   vx, vy, angular velocity (pymunk's batch order)
 
 
 @dataclass
@@ -218,6 +220,14 @@ class PlanarWorld:
             arr = np.frombuffer(buf.float_buf(), dtype=np.float64)[: 2 * self.n_links].copy()
             self._now = (arr[0::2], arr[1::2])  # kept until the space next moves
         return self._now
+
+    def link_motion(self) -> np.ndarray:
+        """(10, 6): each link's angle, centre x, y, velocity x, y and angular velocity now, in
+        one batch call."""
+        buf = pb.Buffer()
+        pb.get_space_bodies(self.space, _MOTION, buf)
+        return np.frombuffer(buf.float_buf(), dtype=np.float64)[: 6 * self.n_links] \
+            .reshape(self.n_links, 6).copy()
 
     def link_angles(self) -> np.ndarray:
         return self.state()[0].copy()
