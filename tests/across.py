@@ -1,11 +1,39 @@
-"""The realtime loop across two processes, as the tests run it (test_remote, test_cannelloni)."""
+"""What the tests that run across processes share: a free loopback port and the wait for a
+server to listen on it (test_remote, test_dead_peers, test_control, test_imu), and the realtime
+loop across two processes (test_remote, test_cannelloni)."""
 
 from __future__ import annotations
 
 import json
 import signal
+import socket
 import subprocess
 import sys
+import time
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for_port(port: int, proc: subprocess.Popen | None = None,
+                  timeout: float = 15.0) -> None:
+    """Until something listens on 127.0.0.1:`port`; a RuntimeError with its stderr if `proc`
+    (the server) exits first, a TimeoutError after `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc is not None and proc.poll() is not None:
+            raise RuntimeError(f"the server exited early: "
+                               f"{proc.stderr.read() if proc.stderr else proc.returncode}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return
+        except OSError:
+            time.sleep(0.05)
+    raise TimeoutError(f"nothing listening on 127.0.0.1:{port}")
 
 
 def realtime_across(sim_bus: str, client_bus, rate: float) -> dict:

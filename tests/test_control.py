@@ -17,6 +17,8 @@ import pytest
 from tools.cli import main
 from tools.logs.reader import is_finished, read_messages
 
+from across import free_port, wait_for_port
+
 SEA = [sys.executable, "-m", "tools.cli"]
 STALL_PROOF = ["--watchdog-ms", "1000", "--lost-after", "50"]  # see the realtime test
 ROOT = Path(__file__).resolve().parents[1]
@@ -285,30 +287,16 @@ def test_a_killed_daemon_leaves_its_writer_to_finish_the_log(tmp_path, reaped, c
 
 @pytest.fixture
 def hub():
-    port = _free_port()
+    port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p",
                              str(port), "-i", "virtual", "-c", f"hub{port}"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _wait_port(port)
+    wait_for_port(port, proc, timeout=10)
     yield f"remote:ws://127.0.0.1:{port}"
     proc.kill()
     proc.wait()
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout: float = 10) -> None:
-    end = time.time() + timeout
-    while time.time() < end:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.05)
-    raise AssertionError(f"no hub on port {port}")
 
 
 def test_daemon_and_simulator_in_separate_processes(hub, tmp_path):

@@ -20,18 +20,14 @@ from sea_modules.bus import open_bus
 from tools.cli import main
 from tools.logs.reader import is_finished, read_messages
 
+from across import free_port
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def sea(*argv: str) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-m", "tools.cli", *argv], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def first_line(proc: subprocess.Popen, timeout: float = 30) -> str:

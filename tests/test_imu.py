@@ -25,6 +25,8 @@ from sim.bus.server import SimulatedModules
 from sim.module.imu import ImuErrors, ImuModel
 from sim.module.signals import Inertial
 
+from across import free_port, wait_for_port
+
 ROOT = Path(__file__).resolve().parents[1]
 N = 18
 
@@ -305,16 +307,13 @@ def test_the_estimate_reads_the_bus_alone_and_is_the_same_bit_for_bit(monkeypatc
 def test_python_cans_logger_opens_the_hub_and_sees_imu_frames(tmp_path):
     """`python -m can.logger -i hub` (our bus, registered with python-can) beside a run
     through the hub: IMU_GYRO and IMU_ACCEL frames from every module in its log."""
-    import socket
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     url = f"ws://127.0.0.1:{port}/"
     sea = [sys.executable, "-m", "tools.cli"]
     procs = [subprocess.Popen([*sea, "bus", "hub", "--port", str(port)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        _wait_port(port)
+        wait_for_port(port, procs[0], timeout=20.0)
         procs.append(subprocess.Popen([*sea, "sim", "--bus", f"remote:{url}", "--world", "free"],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         frames = tmp_path / "frames.log"
@@ -336,16 +335,6 @@ def test_python_cans_logger_opens_the_hub_and_sees_imu_frames(tmp_path):
     assert {i & 0x7F for i in ids if i >> 7 == 7} == set(range(1, N + 1))
 
 
-def _wait_port(port: int, timeout: float = 20.0) -> None:
-    import socket
-    import time
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.05)
-    raise TimeoutError(f"nothing listens on {port}")
 
 
 @pytest.mark.skipif(not hasattr(can, "interfaces"), reason="python-can")

@@ -114,7 +114,6 @@ class Configuration:
             for node, values in held.items():
                 if "imu_divider" in values:
                     self._imu_divider[self._index[node]] = int(values["imu_divider"])
-            self._imu_on = bool(self._imu_divider.any())
 
     def capabilities(self, nodes: Iterable[int] | None = None, *,
                      timeout: float | None = None) -> dict[int, Capabilities]:

@@ -40,7 +40,7 @@ class Cycling:
         IMU frames at every cycle that is a multiple of its imu_divider, unless it has not sent
         them for IMU_LOST_AFTER cycles (then it is not waited for; what it sends is kept)."""
         div = self._imu_divider
-        if not self._imu_on:
+        if not np.count_nonzero(div):  # no module asked for IMU frames (a quarter of .any())
             return None
         due = (div > 0) & (wire_cycle % np.maximum(div, 1) == 0) & ~self._imu_lost
         return np.where(OPTIONAL[:, None], due[None, :], False) if due.any() else None
@@ -95,7 +95,7 @@ class Cycling:
         if np.count_nonzero(fresh) != self.n:  # (a quarter of .all()'s cost)
             c.missing_feedback += ~fresh
         c.consecutive_missing = np.where(fresh, 0, c.consecutive_missing + 1)
-        if rx.wanted > self.n or self._imu_on:
+        if rx.wanted > self.n or np.count_nonzero(self._imu_divider):
             self._imu_missing(rx)
         return Feedback(cycle=self._cycle, timestamp=t_sync, latency=t_last - t_sync,
                         values=values, received=received, expected=rx.due())

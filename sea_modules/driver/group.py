@@ -82,7 +82,6 @@ class ModuleGroup(Receiver, Cycling, States, Configuration):
         # the IMU frames' schedule: each module's imu_divider as configured (0: it sends none;
         #   a reboot puts it back to 0), and which modules stopped sending them
         self._imu_divider = np.zeros(n, dtype=np.int64)
-        self._imu_on = False
         self._imu_lost = np.zeros(n, dtype=bool)
         self._imu_run = np.zeros(n, dtype=np.int64)
         self._cycle = 0

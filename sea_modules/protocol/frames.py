@@ -2,8 +2,8 @@
 per-cycle reading (docs/protocol.md).
 
 The struct/numpy codecs, the shipped DBC, `docs/protocol.md`'s tables, the simulated
-firmware's C layout (sim/module/protocol.h) and everything that handles a cycle's readings by
-name (READINGS: docs/observation.md) all come from here.
+firmware's C layout (sea_modules/sea_protocol.h) and everything that handles a cycle's
+readings by name (READINGS: docs/observation.md) all come from here.
 """
 
 from __future__ import annotations

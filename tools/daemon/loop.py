@@ -79,8 +79,10 @@ class ControlLoop:
         self.t = 0.0
         self._names = [f"module {n}" for n in group.nodes]  # /joints' arrays, by node id
         self.sensing = Sensing(estimator, tuple(group.nodes), self.event)
-        if self.sensing.on:  # the still phase runs before t = 0
-            self.t = -max(1, int(round(config.still * config.rate))) * self.dt
+        # the still phase's cycles, before t = 0 (only with an estimator to calibrate)
+        self._still_cycles = max(1, int(round(config.still * config.rate)))
+        if self.sensing.on:
+            self.t = -self._still_cycles * self.dt
         self._since = self.dt  # s since the last cycle's SYNC
         self.still_time = 0.0  # s the still phase took (before t = 0)
 
@@ -243,8 +245,7 @@ class ControlLoop:
         """The still phase: SYNCs alone, for `still` seconds, with the modules disabled (limp,
         where they were put down), their IMU samples to the estimator; on the realtime clock
         in a realtime run. It comes before the run's t = 0: its cycles are at negative t."""
-        c = self.config
-        cycles = max(1, int(round(c.still * c.rate)))
+        c, cycles = self.config, self._still_cycles
         t0 = time.perf_counter()
         for k in range(cycles):
             self.t = (k - cycles) * self.dt

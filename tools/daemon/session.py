@@ -347,7 +347,7 @@ def _movement(backend, controller, ramp: float, samples: int | None = None) -> d
     (sim.world.progress: the path sampled once per nominal wave period from the end of the
     ramp-in),
     or only the net displacement for a static shape."""
-    period = wave_period(getattr(controller, "omega", 0.0))
+    period = wave_period(controller.omega)
     if period is None:
         path = backend.path[:samples]
         return {"displacement_m": np.round(np.subtract(path[-1], path[0]), 4).tolist()}

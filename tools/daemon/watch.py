@@ -44,7 +44,7 @@ class Ending:
 
 
 def sink(log: McapLog | None, backend, rate: float, end: Ending, ticker: Ticker,
-          commands: CommandServer | None = None):
+         commands: CommandServer | None = None):
     """Where the loop's messages go: the log, plus the simulated world's pose at 10 Hz (control
     and ramp-out: its "phase" says which); and the run's end watch."""
     every = max(1, int(round(rate / WORLD_RATE)))

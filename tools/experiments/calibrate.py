@@ -46,7 +46,7 @@ def compliant_mask(controller: str) -> np.ndarray:
     """Which of the controller's parameters the offset acts on: its compliant ones (every
     amplitude of the CPG with force)."""
     ctl = build(controller)
-    dynamics = getattr(ctl, "dynamics", None)
+    dynamics = ctl.dynamics
     if dynamics is None:
         return np.ones(len(ctl.names), dtype=bool)
     return np.asarray(dynamics.compliant, dtype=bool)

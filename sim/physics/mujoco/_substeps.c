@@ -48,6 +48,19 @@ static void job_release(job_t *j)
         PyBuffer_Release(all[i]);
 }
 
+/* The first `count` int64 addresses of `adr` all index an array of `size` (else a
+ * ValueError saying `what`). */
+static int within(const Py_buffer *adr, Py_ssize_t count, Py_ssize_t size, const char *what)
+{
+    const int64_t *a = (const int64_t *)adr->buf;
+    for (Py_ssize_t i = 0; i < count; i++)
+        if (a[i] < 0 || a[i] >= size) {
+            PyErr_SetString(PyExc_ValueError, what);
+            return 0;
+        }
+    return 1;
+}
+
 /* period(model, data, steps, h, servo_rate, any_limp, qpos, qadr, ctrl, k, mocap, slab_z,
  *        theta, theta_m, sat, target, velocity_ff, speed_limit, reach, limp, sensordata,
  *        imu_adr, imu_sum)
@@ -85,22 +98,12 @@ static int job_parse(job_t *j, PyObject *args)
         PyErr_SetString(PyExc_ValueError, "slab_z: one height a substep, and a mocap body");
         goto fail;
     }
-    const int64_t *adr = (const int64_t *)j->qadr.buf;
-    for (Py_ssize_t i = 0; i < n; i++)
-        if (adr[i] < 0 || adr[i] >= nq) {
-            PyErr_SetString(PyExc_ValueError, "qadr outside qpos");
-            goto fail;
-        }
     Py_ssize_t m = j->imu_adr.len / (Py_ssize_t)sizeof(int64_t);
     Py_ssize_t ns = j->sensordata.len / (Py_ssize_t)sizeof(double);
-    if (!need(&j->imu_sum, m * (Py_ssize_t)sizeof(double), "imu_sum"))
+    if (!(within(&j->qadr, n, nq, "qadr outside qpos")
+          && need(&j->imu_sum, m * (Py_ssize_t)sizeof(double), "imu_sum")
+          && within(&j->imu_adr, m, ns, "imu_adr outside sensordata")))
         goto fail;
-    const int64_t *sadr = (const int64_t *)j->imu_adr.buf;
-    for (Py_ssize_t i = 0; i < m; i++)
-        if (sadr[i] < 0 || sadr[i] >= ns) {
-            PyErr_SetString(PyExc_ValueError, "imu_adr outside sensordata");
-            goto fail;
-        }
     return 1;
 fail:
     job_release(j);
