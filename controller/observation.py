@@ -14,6 +14,7 @@ import numpy as np
 # read the joint torques alone: torque-only.
 TORQUE = "torque"
 TORQUE_ONLY = frozenset({TORQUE})
+CHASSIS = "chassis"  # the host's estimate of where the body points (Observation.chassis)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,9 @@ untouched, so sigma_d and its rate carry over every change. What can change:
   sigma_0 scaled by A0 over the shape's own;
 - `eta`: the spatial frequency, on shapes without travelling windows (a window train's
   centres follow omega / eta, so a running change would move them all);
-- `height`, `roll`: the hexapod's H and R set-points (eq. 19's stance).
+- `height`, `roll`: the hexapod's H and R set-points (eq. 19's stance);
+- `heading` (rad), with a held heading (controller.heading; `held`): its target, kappa then
+  being the hold's.
 
 Each parameter moves towards its target at most `rate` per second, within [low, high]
 (`Limit`, from the controller's TOML `[steering]` table; where it says nothing,
@@ -29,7 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .observation import Observation
+from .heading import HeadingHold, HoldGains, OffsetHeld, hold_mode
+from .observation import CHASSIS, Observation
 from .shapes.base import Embedded, ShapeFunction
 
 
@@ -252,10 +255,13 @@ class Adapt:
 class SteeredController:
     """A `ShapeController` whose shape is a `SteeredShape`: the same controller (its name,
     robot, shape state, compliance), with `command` taking a planner's targets and each `step`
-    slewing towards them first; with `adapt`, its nominal amplitude follows sigma_d."""
+    slewing towards them first; with `adapt`, its nominal amplitude follows sigma_d; with
+    `hold` (controller.heading), a held heading sets kappa's target every step from the
+    observation's estimate, and `command` takes its `heading`."""
 
     def __init__(self, controller, limits: dict[str, Limit] | None = None,
-                 adapt: Adapt | None = None):
+                 adapt: Adapt | None = None, hold: HeadingHold | None = None):
+        from .obstacle import ObstacleAided
         from .shape_controller import ShapeController
         if not isinstance(controller, ShapeController):
             raise ValueError(f"{getattr(controller, 'name', controller)!r} is not a shape "
@@ -267,6 +273,15 @@ class SteeredController:
         if adapt is not None and "amplitude" not in self.steering.values:
             raise ValueError(f"{controller.name}: no amplitude parameters to adapt")
         self.adapt = adapt
+        if hold is not None and "kappa" not in self.steering.values:
+            raise ValueError(f"{controller.name}: no kappa to hold a heading with (a snake "
+                             "gait's offset, eq. 11)")
+        self.hold = hold
+        if hold is not None:  # the held heading's range and slew on kappa
+            g = hold.gains
+            self.steering.limits["kappa"] = Limit(-g.kappa_max, g.kappa_max, g.rate)
+        self._unjam = controller.unjam if isinstance(controller, ObstacleAided) else None
+        self.estimated_heading: float | None = None  # the last observation's chassis.heading
         self.inner.reset()
         self._mean = self.steering.amplitude0  # the running mean of sigma_d's amplitude
 
@@ -275,14 +290,64 @@ class SteeredController:
             raise AttributeError(name)
         return getattr(self.inner, name)
 
+    @property
+    def mode(self) -> dict[str, float] | None:
+        """The gait's mode, and a held heading's state (controller.heading.hold_mode)."""
+        if self.hold is None:
+            return self.inner.mode
+        return {**(self.inner.mode or {}), **hold_mode(self.hold, self.steering.values["kappa"])}
+
+    @property
+    def senses(self) -> frozenset[str]:
+        """The gait's senses, and with a held heading the estimate of where the body points."""
+        return self.inner.senses | {CHASSIS} if self.hold is not None else self.inner.senses
+
+    def check(self, command: dict) -> dict[str, float]:
+        """The command as {parameter: target}, or a ValueError naming what refuses it whole:
+        the steering's parameters (`SteeredShape.check`), and `heading` (rad, from the
+        heading the robot started in) for a held heading, which then owns kappa."""
+        if not isinstance(command, dict) or not command:
+            raise ValueError("a command sets one or more parameters: {name: value, ...}")
+        rest = {k: v for k, v in command.items() if k != "heading"}
+        out = self.steering.check(rest) if rest else {}
+        if self.hold is not None and "kappa" in out:
+            raise ValueError("kappa is the held heading's: steer by heading=RAD instead")
+        if "heading" in command:
+            if self.hold is None:
+                raise ValueError(f"{self.inner.name} holds no heading: run it with one "
+                                 "(sea control --heading DEG) to steer by heading")
+            try:
+                heading = float(command["heading"])
+            except (TypeError, ValueError):
+                raise ValueError(f"heading: {command['heading']!r} is not a number") from None
+            if not np.isfinite(heading):
+                raise ValueError(f"heading = {heading!r}: a finite number of radians")
+            out["heading"] = heading
+        return out
+
     def command(self, command: dict) -> dict[str, float]:
-        return self.steering.command(command)
+        """Set targets (all of the command, or none of it: `check`); returns them."""
+        targets = self.check(command)
+        rest = {k: v for k, v in targets.items() if k != "heading"}
+        if rest:
+            self.steering.targets.update(rest)
+        if "heading" in targets:
+            self.hold.set_target(targets["heading"])
+        return targets
 
     def reset(self, t0: float = 0.0) -> np.ndarray:
         self._mean = self.steering.amplitude0
+        if self.hold is not None:
+            self.hold.reset()
         return self.inner.reset(t0)
 
     def step(self, obs: Observation, dt: float) -> np.ndarray:
+        if obs.chassis is not None:  # for a planner: where the body points, by the estimate
+            self.estimated_heading = obs.chassis.heading
+        if self.hold is not None and obs.chassis is not None:
+            self.steering.targets["kappa"] = self.hold.update(obs.chassis.heading, dt)
+            if self._unjam is not None:
+                self._unjam.prefer = self.hold.unjam_side()
         self.steering.advance(self.inner.t, dt)
         theta = self.inner.step(obs, dt)
         if self.adapt is not None:
@@ -292,3 +357,21 @@ class SteeredController:
             s.values["amplitude"] = s.targets["amplitude"] = float(
                 np.clip(self._mean, a.low, a.high))
         return theta
+
+
+def held(controller, heading: float = 0.0, limits: dict[str, Limit] | None = None,
+         gains: HoldGains = HoldGains()):
+    """`controller` holding `heading` (rad from the heading the robot started in; controller.
+    heading): a shape gait as a `SteeredController` (its kappa owned by the hold, its other
+    parameters still steerable), a CPG through its in-plane joints' offset (`OffsetHeld`)."""
+    from .shape_controller import ShapeController
+    omega = float(controller.omega or 0.0)
+    if omega == 0.0:
+        raise ValueError(f"{controller.name}: a held heading averages over the wave's period, "
+                         "and this gait has no wave (omega = 0)")
+    if isinstance(controller, ShapeController):
+        core = _core(controller.shape.inner if isinstance(controller.shape, SteeredShape)
+                     else controller.shape)
+        hold = HeadingHold(core.repeats * 2 * np.pi / abs(omega), heading, gains, core.turning)
+        return SteeredController(controller, limits, hold=hold)
+    return OffsetHeld(controller, HeadingHold(2 * np.pi / abs(omega), heading, gains))

@@ -21,12 +21,15 @@ the modules report, the wave's period and time. T_m (the memory) is a number of 
 
 While stuck (z = 1) the wave's offset kappa_u (the kappa of eq. 11) ramps at r_turn towards
 s kappa_max, which steers the head into a new line among the pegs; the sign s alternates from
-one stall to the next, so that two stalls in a row turn the body both ways. Once the torques
+one stall to the next, so that two stalls in a row turn the body both ways, unless a held
+heading (controller.heading) prefers a side (`prefer`). Once the torques
 stop repeating (z = 0) the turn relaxes to 0 with time constant T_back. Nothing is timed: how
 long a turn lasts is how long the body takes to feel something new.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -97,6 +100,7 @@ class Unjam:
         self.stuck = False
         self.kappa = 0.0
         self._side = -1.0  # the first stall turns towards +kappa
+        self.prefer: float | None = None  # a side for the next stall (+1, -1), or alternate
         self.stalls = 0  # how many times z went 0 -> 1
 
     @property
@@ -108,7 +112,7 @@ class Unjam:
         q = self.detector.update(tau_ext, dt)
         if not self.stuck and self.detector.ready and q < self.stuck_below:
             self.stuck = True
-            self._side = -self._side
+            self._side = -self._side if self.prefer is None else math.copysign(1.0, self.prefer)
             self.stalls += 1
         elif self.stuck and q > self.moving_above:
             self.stuck = False

@@ -29,11 +29,34 @@ def test_demo_runs_and_reports(tmp_path):
     assert log.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"  # the run, from above
     r = sea("demo", "--duration", "0.5", "--log", str(log), "--plot", str(png))
     assert r.returncode == 0, r.stderr
+    assert "obstacle-aided on snake18" in r.stdout
+    summary = json.loads(sea("demo", "--duration", "0.5", "--json", "--log", str(log),
+                             "--plot", str(png), "--heading", "off").stdout.splitlines()[-1])
+    assert summary["ok"] and summary["controller"] == "obstacle-aided"
+    assert sea("demo", "--heading", "north").returncode == 2
     assert "NOT THROUGH: after 0.5 s of control the front half is still among the pegs of " \
            "pegs:1" in r.stdout
     # the one command that shows the log in Foxglove, as its last line
     assert r.stdout.strip().splitlines()[-1].split("   ")[0].strip() == (
         f"see it in Foxglove: sea log serve {log}")
+
+
+def test_the_demos_first_word_says_where_the_snake_left():
+    """Far side, a side, backed out, still inside; and on a pile fig7's ends."""
+    from tools.cli.demo import pile_verdict, verdict
+    from tools.experiments import fig7
+    from tools.experiments.fig10 import BACKED_OUT, THROUGH
+    run = {"control_time_s": 32.0, "ramp_s": 2.0, "cycles": 4, "progress_m": 1.6}
+    words = {end: verdict({**run, "reason": end}, "pegs:1").split(":")[0]
+             for end in (f"{THROUGH} past the far side", f"{THROUGH} past a side", BACKED_OUT,
+                         "finished")}
+    assert list(words.values()) == ["PAST THE FAR SIDE", "OUT BY A SIDE", "BACKED OUT",
+                                    "NOT THROUGH"]
+    assert "after 30.0 s of control" in verdict({**run, "reason": f"{THROUGH} past the far "
+                                                 "side"}, "pegs:1")
+    assert [pile_verdict({**run, "reason": end}, "rocks:1").split(":")[0]
+            for end in (fig7.OVER, fig7.LEFT_BY_A_SIDE, fig7.BACKED_OUT, "finished")] == [
+        "OVER THE PILE", "OUT BY A SIDE", "BACKED OUT", "NOT OVER"]
 
 
 def test_bad_usage_exits_2_and_names_the_problem():

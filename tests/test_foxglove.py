@@ -218,6 +218,34 @@ def test_sea_log_render_draws_the_planar_and_the_3d_worlds(demo_log, tmp_path):
     assert (tmp_path / "r.gif").stat().st_size > 10_000
 
 
+def test_a_run_picture_shows_the_whole_board_its_hull_and_the_heading(demo_log):
+    """The demo's log (a held heading, 10 s: the snake is still near the entry): the top
+    view's extent covers every peg of the board, not just the snake's reach; the hull is the
+    pegs' convex hull; the heading panel has the commanded heading (0), the estimate, and
+    the truth, the estimate within 10 deg of it."""
+    from sim.world.pegs import parse_board
+    from tools.cli.log import heading_series
+    from tools.logs import render
+    updates, world, chassis, mode = [], [], [], []
+    for topic, t, m in read_messages(demo_log, {"/scene", "/world", "/chassis", "/mode"}):
+        {"/scene": updates, "/world": world, "/chassis": chassis, "/mode": mode}[topic].append(
+            (t, m))
+    shots = render.shots(updates)
+    board = parse_board("pegs:1").centres  # every peg (the lane's few cleared in the world)
+    low, high = render._limits("top", shots)
+    assert (low[:2] <= board.min(axis=0)).all() and (high[:2] >= board.max(axis=0)).all()
+    reach_low, reach_high = render.bounds(shots, robot_only=True)
+    assert high[0] > reach_high[0] + 0.5  # the board runs on well past the snake
+    hull = render.peg_hull(shots[0])
+    assert len(hull) >= 3 and (hull >= low[:2]).all() and (hull <= high[:2]).all()
+    assert np.ptp(hull[:, 0]) > 2.2 and np.ptp(hull[:, 1]) > 1.2  # the 2.5 x 1.5 m board's
+    series = heading_series(chassis, mode, [w for w in world if w[1].get("phase", "run")
+                                            == "run"])
+    assert set(series) == {"t", "estimate", "target", "truth"}
+    assert np.all(series["target"] == 0.0)
+    assert np.abs(series["estimate"] - series["truth"]).max() < 10.0
+
+
 def test_the_shipped_layout_is_the_generated_one_and_names_logged_topics(demo_log):
     from tools.logs.foxglove_layout import layout_json
     shipped = (ROOT / "docs" / "foxglove-layout.json").read_text()

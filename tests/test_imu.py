@@ -275,9 +275,12 @@ def test_a_dead_and_a_stuck_imu_are_said_and_the_estimate_carries_on(tmp_path):
     assert last["modules"] == N - 2 and abs(last["yaw"]) < 0.1
 
 
-def test_the_estimate_reads_the_bus_alone_and_is_the_same_bit_for_bit(monkeypatch, tmp_path):
+@pytest.mark.parametrize("held", [False, True], ids=["estimate", "held-heading"])
+def test_the_estimate_reads_the_bus_alone_and_is_the_same_bit_for_bit(monkeypatch, tmp_path,
+                                                                       held):
     """A run on a peg board, twice as usual, then with every ground-truth reading of the
-    simulated world raising and the host given no world: the same /imu and /chassis."""
+    simulated world raising and the host given no world: the same /imu and /chassis, and
+    with a held heading (which steers by the estimate) the same set-points on /joints."""
     from sim.physics.planar import PlanarBackend
     from sim.world.ground_truth import GroundTruth
     from tools.daemon import embedded
@@ -286,9 +289,12 @@ def test_the_estimate_reads_the_bus_alone_and_is_the_same_bit_for_bit(monkeypatc
     def estimate(name: str):
         log = tmp_path / f"{name}.mcap"
         code, _ = _control("--sim", "pegs:2", "--controller", "obstacle-aided", "--duration",
-                           "3", "--ramp", "0.5", "--log", str(log))
+                           "3", "--ramp", "0.5", "--log", str(log),
+                           *(["--heading", "10"] if held else []))
         assert code == 0
-        return [json.dumps(m) for _, _, m in read_messages(log, {"/imu", "/chassis"})]
+        topics = {"/imu", "/chassis", "/mode"} | ({"/joints"} if held else set())
+        return [json.dumps(m.get("setpoint") if topic == "/joints" else m)
+                for topic, _, m in read_messages(log, topics)]
 
     seeing = estimate("seeing")
     assert estimate("again") == seeing

@@ -114,6 +114,24 @@ def test_unjam_turns_while_stalled_and_lets_go_once_moving_with_hysteresis():
         Unjam(4, period, stuck_below=0.5, moving_above=0.3)
 
 
+def test_a_preferred_side_turns_every_stall_that_way():
+    """A held heading's say (Unjam.prefer): two stalls in a row both turn towards -kappa,
+    where without it they alternate."""
+    dt, period = 0.01, 1.0
+    u = Unjam(4, period, memory=0.5, turn=0.3, turn_rate=0.2, relax=1.0)
+    u.prefer = -1.0
+    rng = np.random.default_rng(2)
+    pattern = rng.normal(size=(100, 4))
+    ends = []
+    for _ in range(2):
+        for k in range(800):  # stalled
+            u.update(pattern[k % 100], dt)
+        ends.append(u.kappa)
+        for _ in range(300):  # moving again
+            u.update(rng.normal(size=4), dt)
+    assert u.stalls == 2 and ends == [pytest.approx(-0.3), pytest.approx(-0.3)]
+
+
 def test_the_gait_adds_the_turn_to_the_in_plane_joints_only():
     ctl = build("obstacle-aided")
     ctl.reset()

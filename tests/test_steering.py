@@ -376,9 +376,9 @@ def test_the_planners_heading_and_pursuit_signs():
     assert heading(body) == pytest.approx(0.0)
     assert abs(heading(body[::-1])) == pytest.approx(np.pi)  # the same axis, head the other end
     # a goal to the left (counter-clockwise) asks for kappa < 0, which turns the snake that way
-    kappa, alpha = pursue((0.0, 0.0), body, (1.0, 1.0))
+    kappa, alpha = pursue((0.0, 0.0), heading(body), (1.0, 1.0))
     assert alpha == pytest.approx(np.pi / 4) and kappa < 0
-    assert pursue((0.0, 0.0), body, (1.0, -1.0))[0] > 0
+    assert pursue((0.0, 0.0), heading(body), (1.0, -1.0))[0] > 0
 
 
 def test_an_adaptive_nominal_follows_sigma_d_within_its_bounds():

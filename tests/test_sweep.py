@@ -296,3 +296,21 @@ def test_tune_sets_start_from_the_constants_file():
         assert tune.constants("cpg", {"coupling": 2.0}) == {"coupling": 2.0}
     finally:
         tune.BASE = {}
+
+
+def test_a_held_heading_is_a_grid_key_and_a_trial_of_its_own(tmp_path):
+    """`heading = 0` in the grid (or --heading): every trial holds it, its key says so (so
+    a store keeps it apart from the torque-only trials), and the grid as run says it."""
+    grid_file = tmp_path / "grid.toml"
+    grid_file.write_text('controllers = ["obstacle-aided"]\nboards = 1\nheading = 0.0\n'
+                         '[axes]\nspacing = [0.25]\n')
+
+    class Opts:
+        grid = str(grid_file)
+
+    grid = sweep.load_grid(str(grid_file), Opts())
+    trials = sweep.grid_trials(grid, str(tmp_path))
+    assert [t.key for t in trials] == ["obstacle-aided+heading0/spacing=0.25/seed3000"]
+    assert trials[0].params["heading"] == 0.0 and "heading = 0.0" in sweep.grid_toml(grid)
+    plain = sweep.Grid(controllers=("obstacle-aided",), axes={"spacing": [0.25]}, boards=1)
+    assert sweep.grid_trials(plain, str(tmp_path))[0].key == "obstacle-aided/spacing=0.25/seed3000"

@@ -4,9 +4,9 @@ IMUs to trust (health), and the orientation filter that fuses every module's gyr
 accelerometer into the chassis's roll, pitch and yaw (estimator). docs/estimation.md."""
 
 from .chain import CHAINS, SnakeChain, chain
-from .chassis import virtual_chassis
+from .chassis import body_heading, virtual_chassis
 from .estimator import Chassis, ChassisEstimator
 from .health import ImuHealth
 
-__all__ = ["CHAINS", "Chassis", "ChassisEstimator", "ImuHealth", "SnakeChain", "chain",
+__all__ = ["CHAINS", "Chassis", "body_heading", "ChassisEstimator", "ImuHealth", "SnakeChain", "chain",
            "virtual_chassis"]

@@ -52,3 +52,15 @@ def virtual_chassis(rotations: np.ndarray, centres: np.ndarray,
         norm = math.sqrt(z @ z)
     z = z / norm
     return np.column_stack([x, cross(z, x), z]), origin
+
+
+def body_heading(axis: np.ndarray) -> float:
+    """The yaw (rad, in (-pi, pi]) of a body's mean axis in the world: the mean of its
+    modules' x axes (each along the body, towards the head). Where the virtual chassis's x
+    axis is the principal axis, which trades places with the second when the body curls up
+    (a C, or an S pushed wide by pegs) and then turns through 90 deg or more in a cycle, the
+    mean axis is a sum: it moves as smoothly as the modules do and has no sign to choose.
+    For an undulating body it points along the line of travel, wobbling at the wave's
+    frequency unless the body holds a whole number of waves."""
+    a = np.asarray(axis, dtype=float)
+    return math.atan2(a[1], a[0])

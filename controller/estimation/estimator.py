@@ -38,7 +38,7 @@ import numpy as np
 
 from . import rotations as so3
 from .chain import SnakeChain
-from .chassis import virtual_chassis
+from .chassis import body_heading, virtual_chassis
 from .health import ImuHealth
 
 G = 9.81
@@ -58,11 +58,12 @@ class Chassis:
     yaw_rate: float
     rotation: np.ndarray  # (3, 3) the chassis in the world
     modules: int
+    heading: float = 0.0  # rad, unwrapped: where the body points along itself (body_heading)
 
     def as_dict(self) -> dict:
         return {"roll": self.roll, "pitch": self.pitch, "yaw": self.yaw,
                 "roll_rate": self.roll_rate, "pitch_rate": self.pitch_rate,
-                "yaw_rate": self.yaw_rate, "modules": self.modules}
+                "yaw_rate": self.yaw_rate, "heading": self.heading, "modules": self.modules}
 
 
 class ChassisEstimator:
@@ -84,6 +85,8 @@ class ChassisEstimator:
         self._anchored = np.full(chain.n, np.nan)
         self._last_sample = np.nan  # the time of the last cycle with samples
         self._angles = (0.0, 0.0, 0.0)
+        self._heading = 0.0
+        self._axes = np.zeros(3)  # the modules' mean x axis in the chassis frame
         self._updates = 0
         self.last: Chassis | None = None
 
@@ -118,6 +121,8 @@ class ChassisEstimator:
         self._anchored[:] = np.where(seen, 0.0, np.nan)
         self._last_sample = 0.0
         self._angles = (roll, pitch, 0.0)
+        self._axes = r_ci[:, :, 0].mean(axis=0)
+        self._heading = body_heading(self.rotation @ self._axes)
         self.last = self._chassis(int(seen.sum()))
         self._still = []
         return self.last
@@ -152,6 +157,7 @@ class ChassisEstimator:
             self._last_sample = self.t
             self._tilt(r_ci, np.asarray(accel, dtype=float), use, dt)
         self._x = x
+        self._axes = r_ci[:, :, 0].mean(axis=0)
         self._updates += 1
         if self._updates % 100 == 0:  # the products' rounding, taken out now and then
             self.rotation = so3.orthonormal(self.rotation)
@@ -201,4 +207,6 @@ class ChassisEstimator:
         now = (roll, pitch, yaw)
         rates = tuple((a - b) / dt for a, b in zip(now, before)) if dt > 0 else (0.0,) * 3
         self._angles = now
-        return Chassis(*now, *rates, self.rotation.copy(), modules)
+        h = body_heading(self.rotation @ self._axes)
+        self._heading += (h - self._heading + math.pi) % (2 * math.pi) - math.pi
+        return Chassis(*now, *rates, self.rotation.copy(), modules, self._heading)

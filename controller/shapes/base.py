@@ -38,7 +38,9 @@ class ShapeFunction(ABC):
     The optional members are declared here with what a shape has when it has none: the
     wave's `omega` (rad/s) and `eta`, travelling `windows` (windows.WindowTrain), the
     `in_plane` mask of a 3-D shape's joints that bend in the floor's plane, a linear shape's
-    fixed `basis`."""
+    fixed `basis`; for a held heading (controller.heading), which way a positive kappa (eq.
+    11's offset) turns the body (`turning`: -1 clockwise seen from above, as the lateral
+    waves turn) and after how many wave periods its shape repeats (`repeats`)."""
 
     names: tuple[str, ...]
     n_joints: int
@@ -47,6 +49,8 @@ class ShapeFunction(ABC):
     windows = None  # windows.WindowTrain
     in_plane: np.ndarray | None = None
     basis: np.ndarray | None = None
+    turning: float = -1.0
+    repeats: int = 1
 
     def tau(self, t: float) -> float:
         """The gait clock at time t: the time itself, unless steering changed the wave's

@@ -33,6 +33,11 @@ class CaterpillarWave(ShapeFunction):
     """
 
     names = ("A", "S")
+    # a positive kappa turns it counter-clockwise, the other way from the lateral waves (free3d,
+    # kappa = +-0.1 for 20 s: +82 and -68 deg, the estimate and the truth within 2 deg), and
+    # its sway, at half the wave's frequency, repeats every two periods
+    turning = 1.0
+    repeats = 2
 
     def __init__(self, n_joints: int = 18, eta: float = 2.4, omega: float = -4.8, *,
                  amplitude: float = 0.74, sway: float = 0.39, phase: float = 0.0):

@@ -34,7 +34,7 @@ from sea_modules.protocol.registers import register as find_register
 from sim import worlds
 from sim.world.progress import describe
 
-from controller.steering import limits_from_table
+from controller.steering import held, limits_from_table
 
 from ..daemon.commands import default_socket_path
 from ..daemon.embedded import Embedded
@@ -118,6 +118,11 @@ def _steering_options(p: argparse.ArgumentParser) -> None:
                    help="take steering commands (kappa, omega, amplitude, eta; the hexapod's "
                         "height and roll) on a Unix socket, owner-only (`sea steer`, "
                         f"docs/daemon.md, \"Steering\"); PATH defaults to {default_socket_path()}")
+    p.add_argument("--heading", type=float, default=None, metavar="DEG",
+                   help="hold this heading, degrees from the one the robot started in, "
+                        "through the gait's kappa and the estimate from the IMUs (a snake "
+                        "gait; docs/controller.md, \"The held heading\"); with "
+                        "--command-socket, `sea steer heading=RAD` changes it")
     p.add_argument("--command-sync", type=float, default=None, metavar="PERIOD",
                    help="with --command-socket: wait every PERIOD s of the run's clock for a "
                         "planner's `step` (lockstep planning; docs/daemon.md, \"Steering\")")
@@ -241,6 +246,13 @@ def run(args: argparse.Namespace) -> int:
     from sim.module.faults import parse_fault
     faults = [parse_fault(text) for text in args.fault]
     controller, file_registers, steering = load_controller(args.controller, args.robot)
+    if args.heading is not None:
+        if not math.isfinite(args.heading):
+            raise ValueError(f"--heading {args.heading:g}: a finite number of degrees")
+        if args.imu_divider == 0:
+            raise ValueError("--heading steers by the estimate from the IMUs: it needs their "
+                             "frames (--imu-divider 1 or more, not 0)")
+        controller = held(controller, math.radians(args.heading), steering)
     if args.log:
         args.log = args.log.replace("{time}", time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()))
     watchdog = args.watchdog_ms if args.watchdog_ms is not None else default_watchdog_ms(args.rate)

@@ -1,17 +1,22 @@
 """`sea demo`: the main job on a fresh machine. The obstacle-aided gait (travelling windows
-with directional compliance and a proprioceptive unjamming turn, docs/controller.md) drives the
-embedded simulated snake through a random peg board, over CAN, in lockstep, until the front
-half of the body has left the pegs (the paper's end of a trial, section VI) or 120 s have
-passed. It prints whether the snake got through, where and how fast, its progress
-(sim.world.progress) and loop statistics, and writes the run to `demo.mcap`, a picture of the run
-(`demo.png`, four moments seen from above) and the shape parameters over time
-(`demo-shape.png`, sigma_d and F_sigma, as in the paper's Fig. 5).
+with directional compliance and a proprioceptive unjamming turn, docs/controller.md), holding
+the heading it starts in (the held heading: an outer loop on the estimate from the modules'
+IMUs, docs/controller.md), drives the embedded simulated snake across a random peg board, over
+CAN, in lockstep, until the front half of the body has left the pegs (the paper's end of a
+trial, section VI) or 120 s have passed. It prints where the front half left: past the far
+side (across the board), by a side (the paper counts that as through; the snake did not get
+across), back out through the entry, or not at all; with the time, its progress
+(sim.world.progress) and loop statistics. It writes the run to `demo.mcap`, a picture of the
+run (`demo.png`: the whole board with the pegs' hull, four moments seen from above, and the
+commanded heading beside the estimated one and the simulator's truth) and the shape
+parameters over time (`demo-shape.png`, sigma_d and F_sigma, as in the paper's Fig. 5).
 
-It is `sea control --sim pegs:1 --controller obstacle-aided --duration 120 --log demo.mcap`
-with fig10's end of a trial, then `sea log render demo.mcap -o demo.png` and
+It is `sea control --sim pegs:1 --controller obstacle-aided --heading 0 --duration 120 --log
+demo.mcap` with fig10's end of a trial, then `sea log render demo.mcap -o demo.png` and
 `sea log plot demo.mcap --preset shape -o demo-shape.png`; it ends with the command that shows
-the log in Foxglove (`sea log serve demo.mcap`). `--controller NAME` runs any other snake
-controller on the same board.
+the log in Foxglove (`sea log serve demo.mcap`). `--heading off` runs the gait torque-only, as
+the paper's controllers run; `--controller NAME` runs any other snake controller on the same
+board; `--world rocks:SEED` runs the caterpillar over a rock pile (fig7's end of a trial).
 """
 
 from __future__ import annotations
@@ -33,8 +38,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="simulated seconds of control at most, after the 2 s ramp-in: the run "
                         "ends sooner once the front half is through the pegs (120)")
     p.add_argument("--world", default="pegs:1", help="the embedded world (see sea control)")
-    p.add_argument("--controller", default="obstacle-aided",
-                   help="the controller, by name or TOML file (see sea control)")
+    p.add_argument("--controller", default=None,
+                   help="the controller, by name or TOML file (see sea control; "
+                        "obstacle-aided, and caterpillar on a rock pile)")
+    p.add_argument("--heading", type=_heading, default=0.0, metavar="DEG|off",
+                   help="hold this heading, degrees from the one the snake starts in (0); "
+                        "off: the controller alone, torque-only")
     p.add_argument("--log", default="demo.mcap", help="the MCAP log to write (demo.mcap)")
     p.add_argument("--plot", default="demo-shape.png", metavar="FILE.png",
                    help="PNG of sigma_d and F_sigma (demo-shape.png)")
@@ -51,6 +60,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+
+
+def _heading(text: str) -> float | None:
+    if text.strip().lower() in ("off", "none"):
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value == value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"{text!r}: degrees, e.g. 0 or -30, or off")
+    return value
 
 
 def _offset(text: str) -> tuple[float, float]:
@@ -97,19 +118,30 @@ def run(args: argparse.Namespace) -> int:
     from ..daemon.session import Hooks
     from ..experiments.fig10 import _ended
     from .log import render_log
-    argv = ["--sim", args.world, "--controller", args.controller,
+    kind = args.world.split(":")[0]
+    planar, pile = kind in ("pegs", "lattice", "hex"), kind == "rocks"
+    controller = args.controller or ("caterpillar" if pile else "obstacle-aided")
+    argv = ["--sim", args.world, "--controller", controller,
             "--duration", str(args.duration), "--log", args.log, "--ramp", "2",
             "--imu-divider", str(args.imu_divider)]
+    if args.heading is not None:
+        argv += ["--heading", str(args.heading)]
     argv += ["--json"] * args.json + ["--quiet"] * args.quiet
     run_args = control.options().parse_args(argv)
     run_args.prog = "demo"
-    planar = args.world.split(":")[0] in ("pegs", "lattice", "hex")
-    run_args.hooks = Hooks(until=_ended) if planar else None  # fig10's end of a trial
+    if planar:
+        run_args.hooks = Hooks(until=_ended)  # fig10's end of a trial
+    elif pile:
+        from ..experiments.fig7 import pile_box, pile_exit
+        run_args.hooks = Hooks(until=pile_exit(pile_box(args.world)))  # fig7's
+    else:
+        run_args.hooks = None
     warm = WarmPlot() if args.plot else None  # matplotlib's import while the run goes
     try:
         code = control.run(run_args)
-        if not args.json and planar:
-            print("  " + verdict(run_args.summary, args.world))
+        if not args.json and (planar or pile):
+            print("  " + (verdict(run_args.summary, args.world) if planar else
+                          pile_verdict(run_args.summary, args.world)))
         picture = args.picture or str(Path(args.log).with_suffix(".png"))
         with contextlib.redirect_stdout(io.StringIO()):  # its own line below, or the JSON's
             render_log(args.log, picture)
@@ -128,20 +160,48 @@ def run(args: argparse.Namespace) -> int:
     return code
 
 
-def verdict(summary: dict, world: str) -> str:
-    """The run's outcome in one line: through (past which edge, after how long, how fast), or
-    not, from the daemon's summary (the end of a trial is fig10's, section VI's)."""
-    from ..experiments.fig10 import BACKED_OUT, EXITS, exit_of
-    reason, cycles = summary.get("reason", ""), summary.get("cycles") or 0
+def _control_and_pace(summary: dict, across: str = "the board") -> tuple[float, str]:
+    """(s of control after the ramp-in, the progress along the board and per wave cycle)."""
+    cycles = summary.get("cycles") or 0
     control = max(0.0, summary.get("control_time_s", 0.0) - summary.get("ramp_s", 0.0))
-    pace = (f"{summary['progress_m']:+.2f} m along the board, "
+    pace = (f"{summary['progress_m']:+.2f} m along {across}, "
             f"{100 * summary['progress_m'] / cycles:+.1f} cm a wave cycle"
             if "progress_m" in summary and cycles else "")
+    return control, pace
+
+
+def verdict(summary: dict, world: str) -> str:
+    """The run's outcome in one line, its first word what happened: PAST THE FAR SIDE
+    (across the board), OUT BY A SIDE (through by the paper's rule, not across), BACKED OUT,
+    or NOT THROUGH; from the daemon's summary (the end of a trial is fig10's, section VI's)."""
+    from ..experiments.fig10 import BACKED_OUT, exit_of
+    reason = summary.get("reason", "")
+    control, pace = _control_and_pace(summary)
     where = exit_of(reason)
-    if where is not None:
-        return (f"THROUGH: the front half left the pegs of {world} past {EXITS[where]} after "
-                f"{control:.1f} s of control ({pace})")
+    if where == "far":
+        return (f"PAST THE FAR SIDE: the front half left the pegs of {world} past the far side "
+                f"after {control:.1f} s of control ({pace})")
+    if where == "side":
+        return (f"OUT BY A SIDE: the front half left the pegs of {world} by a side after "
+                f"{control:.1f} s of control, not across the board (the paper's rule counts "
+                f"it through; {pace})")
     if reason == BACKED_OUT:
-        return f"NOT THROUGH: the snake backed out of {world} through its entry edge ({pace})"
+        return f"BACKED OUT: the snake left {world} back through its entry edge ({pace})"
     return (f"NOT THROUGH: after {control:.1f} s of control the front half is still among "
             f"the pegs of {world} ({pace})")
+
+
+def pile_verdict(summary: dict, world: str) -> str:
+    """A rock pile's outcome in one line (fig7's end of a trial): OVER THE PILE, OUT BY A
+    SIDE, BACKED OUT or NOT OVER."""
+    from ..experiments.fig7 import BACKED_OUT, LEFT_BY_A_SIDE, OVER
+    reason = summary.get("reason", "")
+    control, pace = _control_and_pace(summary, "the pile")
+    if reason == OVER:
+        return (f"OVER THE PILE: the front half passed the far edge of {world} after "
+                f"{control:.1f} s of control ({pace})")
+    if reason == LEFT_BY_A_SIDE:
+        return f"OUT BY A SIDE: the front half left {world} by a side ({pace})"
+    if reason == BACKED_OUT:
+        return f"BACKED OUT: the front half went back off {world} past its near edge ({pace})"
+    return f"NOT OVER: after {control:.1f} s of control the snake is still on {world} ({pace})"

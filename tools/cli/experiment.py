@@ -61,21 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="fig10, fig7, tune: constants per controller, a table each ([serpenoid] "
                         "eta = 1.0), over the registry's defaults and the calibrated friction "
                         "offset (tune: under every set it draws)")
-    p.add_argument("--physics", choices=PHYSICS,
-                   help="fig10, sweep, goal: the peg boards in the planar engine (pymunk, the "
-                        "default) or their 3-D twins (MuJoCo: pegs3d:SEED, the same pegs); "
-                        "results go to NAME-3d/")
-    p.add_argument("--contact-time", type=float, metavar="S",
-                   help="with --physics mujoco: the contacts' solref time constant (MuJoCo's "
-                        "default 0.02 s; smaller is harder, the physics step at most half of "
-                        "it)")
-    p.add_argument("--floor-drag", type=float, metavar="C",
-                   help="fig10, planar: viscous drag added to the floor's Coulomb friction, "
-                        "N s/m a module (the Coulomb-plus-viscous sleeve law, issue 31)")
-    p.add_argument("--floor-friction", type=float,
-                   help="fig2, fig5: the floor's Coulomb coefficient (0.05; the peg board's is 0.25)")
-    p.add_argument("--imu-divider", type=int, metavar="N", help="fig10: IMU frames every N "
-                   "SYNCs (0 off; default: on only for controllers that read them)")
+    _world_options(p)
     p.add_argument("--cycles", type=int, help="calibrate: whole cycles measured (8)")
     p.add_argument("--write", action="store_true",
                    help="calibrate: write tools/experiments/friction_offsets.json")
@@ -103,6 +89,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _world_options(p: argparse.ArgumentParser) -> None:
+    """The world's physics, the IMU frames and the held heading: the options a trial's run
+    takes beyond its controller and its board."""
+    p.add_argument("--physics", choices=PHYSICS,
+                   help="fig10, sweep, goal: the peg boards in the planar engine (pymunk, the "
+                        "default) or their 3-D twins (MuJoCo: pegs3d:SEED, the same pegs); "
+                        "results go to NAME-3d/")
+    p.add_argument("--contact-time", type=float, metavar="S",
+                   help="with --physics mujoco: the contacts' solref time constant (MuJoCo's "
+                        "default 0.02 s; smaller is harder, the physics step at most half of "
+                        "it)")
+    p.add_argument("--floor-drag", type=float, metavar="C",
+                   help="fig10, planar: viscous drag added to the floor's Coulomb friction, "
+                        "N s/m a module (the Coulomb-plus-viscous sleeve law, issue 31)")
+    p.add_argument("--floor-friction", type=float,
+                   help="fig2, fig5: the floor's Coulomb coefficient (0.05; the peg board's is 0.25)")
+    p.add_argument("--imu-divider", type=int, metavar="N", help="fig10: IMU frames every N "
+                   "SYNCs (0 off; default: on only for controllers that read them)")
+    p.add_argument("--heading", type=float, metavar="DEG",
+                   help="fig10, fig7, sweep: every controller with a held heading, DEG from the one "
+                        "the snake starts in (docs/controller.md, \"The held heading\")")
+
+
 # the physics each experiment runs on (the [sim] extra); every one draws with matplotlib
 ENGINES = {"fig6": ("mujoco",), "fig7": ("mujoco",), "fig9": ("mujoco",),
            "imu": ("pymunk", "mujoco")}
@@ -113,7 +122,7 @@ ONLY = {"trials": ("fig10", "fig7", "sweep", "goal", "adapt", "imu"),
         "controllers": ("fig10", "sweep", "fig7"), "floor_friction": ("fig2", "fig5"),
         "constants": ("fig10", "fig7", "tune"),
         "physics": ("fig10", "sweep", "goal"), "contact_time": ("fig10", "sweep", "goal"),
-        "floor_drag": ("fig10",), "imu_divider": ("fig10",),
+        "floor_drag": ("fig10",), "imu_divider": ("fig10",), "heading": ("fig10", "fig7", "sweep"),
         "cycles": ("calibrate",), "write": ("calibrate",), "grid": ("sweep",),
         "axis": ("sweep",), "keep_logs": ("sweep", "tune"), "folder": ("report",),
         "budget": ("tune",), "train_seeds": ("tune",), "judge_seeds": ("tune",)}

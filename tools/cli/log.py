@@ -221,10 +221,14 @@ def render_log(file: str, output: str, view: str | None = None, every: int = 5,
     the log's /world samples and the run's metadata, and a goal where one is given."""
     from ..logs import render as scene_render
     path = checked_log(file)
-    updates, world = [], []
-    for topic, t, m in read_messages(path, {"/scene", "/world"}):
+    updates, world, chassis, mode = [], [], [], []
+    for topic, t, m in read_messages(path, {"/scene", "/world", "/chassis", "/mode"}):
         if topic == "/scene":
             updates.append((t, m))
+        elif topic == "/chassis":
+            chassis.append((t, m))
+        elif topic == "/mode":
+            mode.append((t, m))
         elif m.get("phase", "run") == "run":
             world.append((t, m))
     if not updates:
@@ -238,10 +242,11 @@ def render_log(file: str, output: str, view: str | None = None, every: int = 5,
     planar = meta.get("scene", {}).get("planar") == "true"
     view = view or ("top" if planar else "3d")
     com, at = _com_samples(world, run)
+    shots = scene_render.shots(updates)
     overlay = scene_render.Overlay(start=np.array(world[0][1]["modules"]) if world else None,
                                    com_samples=com, com_times=at, goal=goal, goal_reach=reach,
-                                   note=note)
-    shots = scene_render.shots(updates)
+                                   note=note, hull=scene_render.peg_hull(shots[0]),
+                                   heading=heading_series(chassis, mode, world))
     title = f"{run['controller']}, " if run.get("controller") else ""
     if not output.endswith(".gif"):
         scene_render.strip(output, shots, view, title, overlay=overlay)
@@ -253,6 +258,31 @@ def render_log(file: str, output: str, view: str | None = None, every: int = 5,
     with frame_bar(len(shots), wanted()) as advance:
         scene_render.animate(output, shots, view, title, progress=advance, overlay=overlay)
     print(f"sea log render: wrote {output} ({len(shots)} frames)", flush=True)
+
+
+def heading_series(chassis: list, mode: list, world: list) -> dict | None:
+    """The run's heading (deg) for its picture, or None without an estimate: the host's
+    estimate (/chassis's heading, the body's mean axis), the commanded heading where one was
+    held (/mode's heading_target), and the simulator's truth of the same axis (/world's
+    module centres, tools.experiments.heading.body_axis) from the estimate's first value."""
+    from ..experiments.heading import body_axis
+    rows = [(t, m["heading"]) for t, m in chassis if "heading" in m]
+    if not rows:
+        return None
+    if world:  # the run's control, as the world's samples are (not the ramp-out after it)
+        rows = [r for r in rows if r[0] <= world[-1][0] + 1e-9] or rows
+    t = np.array([a for a, _ in rows])
+    out = {"t": t, "estimate": np.degrees([b for _, b in rows])}
+    targets = [(a, m["heading_target"]) for a, m in mode if "heading_target" in m]
+    if targets:
+        tt = np.array([a for a, _ in targets])
+        out["target"] = np.degrees(np.interp(t, tt, [b for _, b in targets]))
+    if len(world) > 1:
+        tw = np.array([a for a, _ in world])
+        truth = np.unwrap([body_axis(np.asarray(m["modules"])) for _, m in world])
+        truth = np.degrees(truth - truth[0]) + out["estimate"][0]
+        out["truth"] = np.interp(t, tw, truth)
+    return out
 
 
 def _com_samples(world: list, run: dict):

@@ -232,7 +232,7 @@ class CommandServer:
         command = None
         if params:
             try:
-                command = self.steered.steering.check(params)
+                command = self.steered.check(params)
             except ValueError as exc:
                 self._record(params, False, str(exc))
                 return {"ok": False, "error": str(exc)}
@@ -253,7 +253,7 @@ class CommandServer:
 
     def _set(self, params) -> dict:
         try:
-            command = self.steered.steering.check(params)
+            command = self.steered.check(params)
         except ValueError as exc:
             self._record(params, False, str(exc))
             return {"ok": False, "error": str(exc)}
@@ -270,6 +270,12 @@ class CommandServer:
         out = {"ok": True, "t": round(self.t, 4), "values": dict(s.values),
                "targets": dict(s.targets),
                "limits": {k: vars(v) for k, v in s.limits.items()}}
+        hold = self.steered.hold
+        if hold is not None:  # the held heading: its target, and the estimate it steers by
+            out["values"]["heading"] = hold.heading
+            out["targets"]["heading"] = hold.target
+        if self.steered.estimated_heading is not None:  # the host's estimate (IMUs on)
+            out["estimate"] = {"heading": self.steered.estimated_heading}
         if self.pose is not None and self._paused:
             out["pose"] = self.pose()  # read while the loop waits at a tick
         return out

@@ -138,7 +138,8 @@ def _open_commands(s: Session, backend) -> CommandServer | None:
         if s.command_sync is not None:
             raise ValueError("--command-sync needs --command-socket")
         return None
-    steered = SteeredController(s.controller, s.steering)
+    steered = (s.controller if isinstance(s.controller, SteeredController)
+               else SteeredController(s.controller, s.steering))
     pose = None if backend is None else (lambda: {
         "com": backend.centre_of_mass().tolist(),
         "modules": backend.module_positions().tolist()})

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +43,7 @@ from . import physics
 from .calibrate import load_offsets
 from .constants import constants_of, controllers_of
 from .trial import Trial
-from .session import daemon_run
+from .session import daemon_run, held_at
 from .stats import mean_sd, median, paired_permutation
 
 REFERENCE = "serpenoid"
@@ -84,6 +85,8 @@ def trials(opts) -> list[Trial]:
              "floor_drag": physics.floor_drag_of(opts)}
     if getattr(opts, "imu_divider", None) is not None:  # the IMU frames on (or off) for all
         floor["imu_divider"] = opts.imu_divider
+    if getattr(opts, "heading", None) is not None:  # every controller with a held heading
+        floor["heading"] = math.radians(opts.heading)
     boards = [Trial("fig10", f"{c}/seed{s}", {"controller": c, "seed": s, "time": time,
                                               "constants": tables.get(c, {}), **floor},
                     str(opts.out), seconds=time + RAMP)
@@ -152,10 +155,12 @@ def run(trial: Trial) -> dict:
     engine = p.get("physics", "planar")
     world = physics.twin(f"pegs:{seed}" if board else "free", engine)
     log = Path(trial.out) / "logs" / f"{c}-{'seed' + str(seed) if board else 'free'}.mcap"
+    heading = p.get("heading")
     s = daemon_run(c, constants, world, p["time"] - RAMP, log, ramp=RAMP,
                    until=_ended if board else None, world_options=physics.world_options(p),
-                   imu_divider=p.get("imu_divider"))
-    return {"controller": c, "seed": seed, "world": world, "physics": engine,
+                   imu_divider=p.get("imu_divider"),
+                   wrap=held_at(heading))
+    return {"controller": c, "seed": seed, "world": world, "physics": engine, "heading": heading,
             "contact_time_s": p.get("contact_time"), "floor_drag": p.get("floor_drag"),
             **trial_metrics(s, log),
             "displacement_m": s["displacement_m"], "wall_s": s["wall_s"], "log": str(log),

@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 
 from . import heading
+from .session import held_at
 from .constants import constants_of, controllers_of
 from .trial import Trial
 from .stats import mean_sd, median, paired_permutation
@@ -73,11 +75,15 @@ def pile_exit(box: tuple[float, float, float, float]):
 def trials(opts) -> list[Trial]:
     seed = SEED if opts.seed is None else opts.seed
     tables = constants_of(opts)
-    return [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
+    out = [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
                                            "time": opts.time or TIME,
                                            "constants": tables.get(c, {})}, str(opts.out),
                   seconds=opts.time or TIME)
             for s in range(seed, seed + (opts.trials or 5)) for c in names(opts)]
+    if getattr(opts, "heading", None) is not None:  # every controller with a held heading
+        for t in out:
+            t.params["heading"] = math.radians(opts.heading)
+    return out
 
 
 def run(trial: Trial) -> dict:
@@ -89,7 +95,8 @@ def run(trial: Trial) -> dict:
     world = f"rocks:{p['seed']}"
     summary, samples, how = run_3d(name, constants, world, p["time"] - 1.0, log,
                                    picture_at=p["time"] - 0.2 if first else None,
-                                   until=pile_exit(pile_box(world)), sample=_pose)
+                                   until=pile_exit(pile_box(world)), sample=_pose,
+                                   wrap=held_at(p.get("heading")))
     t, axis, x, y = np.array(samples, dtype=float).reshape(-1, 4).T
     turns = heading.walk(t, axis, np.column_stack([x, y]), summary["wave_period_s"],
                          start=summary["measured_from_s"])

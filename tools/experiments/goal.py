@@ -4,11 +4,13 @@ channel (issue 18: shape as the middle layer).
 Each trial is a daemon run (`run_session`, the embedded planar simulator in lockstep) with a
 command socket synchronised every PLAN_EVERY s (`--command-sync`), and a planner in the same
 process that steps it through `tools.daemon.steer_client.SteerClient`, as a planner on the
-robot's computer would. The planner is pure pursuit on the heading through kappa: the body's heading is its
-modules' principal axis, pointing to the head (the pose the run reports, the simulator's truth
-standing in for localisation); the bearing error alpha to the goal gives
+robot's computer would. The planner is pure pursuit on the heading through kappa. The body's heading is the host's
+estimate from the modules' IMUs (the mean axis of the body, docs/estimation.md, which the
+daemon's state carries); its position is the centre of mass the run reports (the simulator's
+truth standing in for localisation). The bearing error alpha to the goal gives
 kappa = -GAIN sin(alpha), clipped to the steering limit (kappa > 0 turns the snake clockwise,
-docs/daemon.md, "Steering").
+docs/daemon.md, "Steering"). `truth_heading=True` (`drive`) steers by the simulator's
+principal axis instead, as the first version did.
 
 Four conditions on the same boards `pegs:SEED+i`, goal GOAL_AHEAD m ahead of the start and
 GOAL_SIDE m to one side (alternating by board):
@@ -69,10 +71,11 @@ def heading(modules: np.ndarray) -> float:
     return float(math.atan2(axis[1], axis[0]))
 
 
-def pursue(com, modules, goal) -> tuple[float, float]:
-    """(kappa, bearing error alpha) for the pose: pure pursuit on the heading."""
+def pursue(com, body_heading: float, goal) -> tuple[float, float]:
+    """(kappa, bearing error alpha) for the pose (centre of mass, heading in rad): pure
+    pursuit on the heading."""
     to_goal = np.subtract(goal, com[:2])
-    alpha = math.atan2(to_goal[1], to_goal[0]) - heading(modules)
+    alpha = math.atan2(to_goal[1], to_goal[0]) - body_heading
     alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
     return float(np.clip(-GAIN * math.sin(alpha), -KAPPA_MAX, KAPPA_MAX)), alpha
 
@@ -93,7 +96,7 @@ def run(trial: Trial) -> dict:
 
 def drive(name: str, constants: dict, world: str, offset: tuple[float, float], duration: float,
           log: Path, steered: bool = True, world_options: dict | None = None,
-          stop_at_goal: bool = False) -> dict:
+          stop_at_goal: bool = False, truth_heading: bool = False) -> dict:
     """One run of controller `name` on `world` with the planner steering it (or not) to the
     goal at `offset` (m) from the starting centre of mass; its figures. `stop_at_goal`: the run
     makes its safe stop once there (`sea demo --goal`), instead of going on to `duration`."""
@@ -104,7 +107,7 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
 
     sock = log.with_suffix(".sock")
     session = Session(build(name, constants), sim=Embedded(world, options=world_options or {}),
-                      duration=duration,
+                      duration=duration, imu_divider=0 if truth_heading else 1,
                       log=str(log), command_socket=str(sock), command_sync=PLAN_EVERY)
     summary: dict = {}
     failed: list[BaseException] = []
@@ -125,7 +128,7 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
             raise _failure(failed, summary)
         with SteerClient(str(sock), timeout=120) as planner:
             track, reached_at, goal = _plan(planner, offset, steered,
-                                            stop.set if stop_at_goal else None)
+                                            stop.set if stop_at_goal else None, truth_heading)
     finally:
         runner.join(300)
     if failed or summary.get("exit") != 0:
@@ -143,7 +146,8 @@ def drive(name: str, constants: dict, world: str, offset: tuple[float, float], d
             "final_distance_m": float(math.dist(xy[-1], goal)), "log": str(log)}
 
 
-def _plan(planner, offset: tuple[float, float], steered: bool, at_goal=None):
+def _plan(planner, offset: tuple[float, float], steered: bool, at_goal=None,
+          truth_heading: bool = False):
     """The planner's side of a synchronised run: at each tick, the pose; the goal set at the
     first, `offset` from the centre of mass; kappa by pure pursuit until reached (`steered`),
     then straight on, `at_goal()` called once there. (track [(t, x, y)], reached at or None,
@@ -159,9 +163,20 @@ def _plan(planner, offset: tuple[float, float], steered: bool, at_goal=None):
             reached_at = state["t"]
             if at_goal is not None:
                 at_goal()
-        kappa = pursue(com, modules, goal)[0] if steered and reached_at is None else 0.0
+        kappa = (pursue(com, _heading_of(state, truth_heading), goal)[0]
+                 if steered and reached_at is None else 0.0)
         state = planner.step(kappa=kappa) if steered else planner.step()
     return track, reached_at, goal
+
+
+def _heading_of(state: dict, truth: bool) -> float:
+    """The heading the planner steers by: the host's estimate in the daemon's state, or with
+    `truth` the simulator's principal axis."""
+    if truth:
+        return heading(state["pose"]["modules"])
+    if "estimate" not in state:
+        raise RuntimeError("the daemon sent no estimate of the heading: its IMU frames are off")
+    return float(state["estimate"]["heading"])
 
 
 def _failure(failed: list[BaseException], summary: dict) -> BaseException:

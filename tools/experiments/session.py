@@ -14,6 +14,15 @@ from tools.daemon.session import Hooks, Session, run_session
 from tools.logs.reader import read_messages
 
 
+def held_at(heading: float | None):
+    """The `wrap` that runs a controller with a held heading of `heading` rad (None: none,
+    the controller alone)."""
+    if heading is None:
+        return None
+    from controller.steering import held
+    return lambda ctl: held(ctl, heading)
+
+
 def daemon_run(controller: str, constants: dict, world: str, duration: float, log: Path, *,
                robot: str = "snake18", ramp: float = 1.0, pushes=(), until=None,
                can_log: bool = False, metadata: dict | None = None,

@@ -41,7 +41,7 @@ from . import physics
 from .calibrate import load_offsets
 from .fig10 import CONTROLLERS, RAMP, _ended, trial_metrics
 from .trial import Trial
-from .session import daemon_run
+from .session import daemon_run, held_at
 from .sweep_store import AXES, METRICS, PARAMS, results  # noqa: F401 (the sweep's store)
 
 
@@ -59,6 +59,7 @@ class Grid:
     constants: dict[str, dict[str, float]] = field(default_factory=dict)
     physics: str = "planar"
     contact_time: float | None = None  # s, the 3-D contacts' softness (None: MuJoCo's)
+    heading: float | None = None  # deg: every controller holds it (controller.heading)
 
     def cells(self) -> list[dict[str, float]]:
         """Every combination of the axes' values, in order (one empty cell with no axes)."""
@@ -100,7 +101,7 @@ def load_grid(path: str | None, opts) -> Grid:
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise ValueError(f"--grid {path}: {exc}") from None
         unknown = set(raw) - {"controllers", "boards", "seed", "time", "axes", "constants",
-                              "physics", "contact_time"}
+                              "physics", "contact_time", "heading"}
         if unknown:
             raise ValueError(f"--grid {path}: unknown key(s) {sorted(unknown)}")
     grid = Grid(controllers=tuple(raw.get("controllers", CONTROLLERS)),
@@ -109,7 +110,10 @@ def load_grid(path: str | None, opts) -> Grid:
                 time=float(raw.get("time", TIME)),
                 constants={c: dict(v) for c, v in raw.get("constants", {}).items()},
                 physics=str(raw.get("physics", "planar")),
-                contact_time=raw.get("contact_time"))
+                contact_time=raw.get("contact_time"),
+                heading=None if raw.get("heading") is None else float(raw["heading"]))
+    if getattr(opts, "heading", None) is not None:
+        grid.heading = float(opts.heading)
     if getattr(opts, "controllers", None):
         grid.controllers = tuple(n.strip() for n in opts.controllers.split(",") if n.strip())
     for spec in getattr(opts, "axis", None) or []:
@@ -145,6 +149,8 @@ def grid_toml(grid: Grid) -> str:
              f'physics = "{grid.physics}"']
     if grid.contact_time is not None:
         lines.append(f"contact_time = {float(grid.contact_time)!r}")
+    if grid.heading is not None:
+        lines.append(f"heading = {float(grid.heading)!r}")
     lines += ["", "[axes]"]
     lines += [f"{k} = {[float(v) for v in vs]!r}" for k, vs in grid.axes.items()]
     for c, constants in grid.constants.items():
@@ -161,6 +167,8 @@ def trial_key(params: dict) -> str:
     constants = ",".join(f"{k}={v:g}" for k, v in sorted(params["constants"].items()))
     name = params["controller"] + (f"[{constants}]" if constants else "")
     engine = physics.folder_suffix(params.get("physics") or "planar", params.get("contact_time"))
+    if params.get("heading") is not None:  # held: a trial of its own
+        name += f"+heading{params['heading']:g}"
     return f"{name}/{cell_name(cell)}/seed{params['seed']}{engine}"
 
 
@@ -174,7 +182,8 @@ def grid_trials(grid: Grid, out: str, experiment: str = "sweep") -> list[Trial]:
                 params = {"controller": c, "seed": seed, "time": grid.time,
                           **{a: cell.get(a) for a in AXES},
                           "constants": dict(grid.constants.get(c, {})),
-                          "physics": grid.physics, "contact_time": grid.contact_time}
+                          "physics": grid.physics, "contact_time": grid.contact_time,
+                          "heading": grid.heading}
                 trials.append(Trial(experiment, trial_key(params), params, out,
                                     seconds=grid.time))
     return trials
@@ -214,8 +223,10 @@ def run(trial: Trial) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         folder = keep or Path(tmp)
         log = folder / (trial.key.replace("/", "__") + ".mcap")
+        heading = p.get("heading")
         s = daemon_run(p["controller"], constants_of(p), world, p["time"] - RAMP, log,
-                       ramp=RAMP, until=_ended, world_options=options)
+                       ramp=RAMP, until=_ended, world_options=options,
+                       wrap=held_at(None if heading is None else math.radians(heading)))
         metrics = trial_metrics(s, log)
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
             for k, v in metrics.items()}

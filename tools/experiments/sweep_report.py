@@ -17,7 +17,7 @@ serpenoid ran:
 
 Figures (matplotlib), for a grid of one or two axes: `stall.png` (the open loop's stall
 fraction), `through.png` (every controller's share of trials through the pegs, the open
-loop's too), `relative_cycles_per_m.png` and `relative_progress.png` (one heatmap per
+loop's too), `far_side.png` (the share that left past the far side), `relative_cycles_per_m.png` and `relative_progress.png` (one heatmap per
 controller, the significant cells boxed). `report.json` holds the numbers.
 """
 
@@ -87,6 +87,8 @@ def summarise(rows: list[dict], axes: dict[str, list[float]]) -> dict:
                      if done else None,
                      "through_fraction": float(np.mean([x["metric.outcome"] == "through"
                                                          for x in done])) if done else None,
+                     "far_side_fraction": float(np.mean([x.get("metric.exit") == "far"
+                                                          for x in done])) if done else None,
                      "cycles_per_m_median": _median([x["metric.cycles_per_m"] for x in done])}
             if c != REFERENCE and len(pairs) >= 2:
                 logs = np.log([a / b for a, b in pairs])
@@ -206,18 +208,20 @@ class _Heatmaps:
             ax.axis("off")
         return fig, flat[:count]
 
-    def through(self, controllers: list[str]) -> str:
-        """Each controller's share of trials through the pegs, a heatmap each."""
+    def share(self, controllers: list[str], key: str = "through_fraction",
+              label: str = "through", name: str = "through.png") -> str:
+        """Each controller's share of trials through the pegs (or past their far side,
+        `key` far_side_fraction), a heatmap each."""
         fig, axes = self.panels(len(controllers))
         for ax, c in zip(axes, controllers):
-            g = self.grid(lambda e: e["controllers"].get(c, {}).get("through_fraction"))
+            g = self.grid(lambda e: e["controllers"].get(c, {}).get(key))
             im = ax.imshow(g, origin="lower", cmap="viridis", vmin=0, vmax=1, aspect="auto")
             for (i, j), v in np.ndenumerate(g):
                 if np.isfinite(v):
                     ax.text(j, i, f"{v:.1f}", ha="center", va="center", fontsize=7, color="w")
-            self.frame(ax, f"{c}: through")
+            self.frame(ax, f"{c}: {label}")
             fig.colorbar(im, ax=ax)
-        return self.save(fig, "through.png")
+        return self.save(fig, name)
 
     def panel(self, others: list[str], spec: tuple) -> str:
         from matplotlib.colors import LogNorm, Normalize
@@ -255,7 +259,10 @@ def figures(summary: dict, folder: Path) -> list[str]:
         return []
     maps = _Heatmaps(summary, folder)
     others = [c for c in summary["controllers"] if c != REFERENCE]
-    return [maps.stall(), maps.through(summary["controllers"])] + (
+    shares = [maps.share(summary["controllers"]),
+              maps.share(summary["controllers"], "far_side_fraction", "past the far side",
+                         "far_side.png")]
+    return [maps.stall(), *shares] + (
         [maps.panel(others, spec) for spec in PANELS] if others else [])
 
 

@@ -26,7 +26,7 @@ AXES = {a.name: a for a in (
 METRICS = ("outcome", "end", "exit", "time_s", "cycles", "progress_m", "progress_per_cycle_m",
            "distance_m", "cycles_per_m", "path_length_m", "stalled_fraction", "stalled",
            "peak_torque_nm", "time_at_torque_limit")
-PARAMS = ("controller", "seed", "time", *AXES, "constants", "physics", "contact_time")
+PARAMS = ("controller", "seed", "time", *AXES, "constants", "physics", "contact_time", "heading")
 
 
 def results(folder: str | Path) -> ResultStore:

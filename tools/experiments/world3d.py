@@ -12,7 +12,8 @@ from .session import daemon_run
 def run_3d(controller: str, constants: dict, world: str, duration: float, log: Path, *,
            robot: str = "snake18", ramp: float = 1.0, sample: Callable | None = None,
            picture_at: float | None = None, view: dict | None = None,
-           until: Callable | None = None) -> tuple[dict, list, str | None]:
+           until: Callable | None = None, wrap: Callable | None = None
+           ) -> tuple[dict, list, str | None]:
     """The daemon's summary, `sample(backend)` every 0.1 s of the run, and how the picture
     `log`.png (taken at `picture_at` s) was made; `until(backend)`, checked as often, ends the
     run with its reason. The daemon itself places the hexapod standing in the controller's
@@ -29,5 +30,5 @@ def run_3d(controller: str, constants: dict, world: str, duration: float, log: P
         return until(backend) if until is not None else None
 
     summary = daemon_run(controller, constants, world, duration, log, robot=robot, ramp=ramp,
-                         until=watch)
+                         until=watch, wrap=wrap)
     return summary, samples, pictures[0] if pictures else None

@@ -15,7 +15,7 @@ _NAMES = {"type": "array", "items": {"type": "string"}}
 _FLAGS = {"type": "array", "items": {"type": "boolean"}}
 JOINTS = tuple(r for r in READINGS if not r.optional)  # position, deflection, torque, status
 IMU = tuple(r for r in READINGS if r.optional and r.axes == "module")  # gyro, accel
-CHASSIS = ("roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate")
+CHASSIS = ("roll", "pitch", "yaw", "roll_rate", "pitch_rate", "yaw_rate", "heading")
 
 
 def _column(reading) -> dict:
@@ -40,7 +40,9 @@ def schemas() -> dict[str, dict]:
     imu = {"names": _NAMES, **{r.name: _column(r) for r in IMU},
            "fresh": {**_FLAGS, "description": "this cycle's IMU sample came, both frames"}}
     chassis = {k: {"type": "number", "description": ("rad/s" if k.endswith("rate") else "rad")
-                   + (" (unwrapped, from the starting heading)" if k == "yaw" else "")}
+                   + (" (unwrapped, from the starting heading)" if k == "yaw" else "")
+                   + (" (the body's mean axis, unwrapped, from the start)" if k == "heading"
+                      else "")}
                for k in CHASSIS}
     chassis["modules"] = {"type": "integer", "description": "modules whose IMU made it"}
     return {"/joints": {"title": "sea.Joints", "type": "object", "properties": joints},

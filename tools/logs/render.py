@@ -35,6 +35,8 @@ class Overlay:
     goal: tuple[float, float] | None = None
     goal_reach: float = 0.0  # m: the goal counts as reached within it
     note: str = ""  # under the last panel's title (a GIF: beside each), e.g. "reached at 13.5 s"
+    hull: np.ndarray | None = None  # (H, 2) the pegs' convex hull, in order: the trial's edge
+    heading: dict | None = None  # "t" (s) and deg series: "estimate", "target", "truth"
 
 
 HEAD = "module 1"  # the scene's name for the head module (sim's module 0: head first)
@@ -105,6 +107,20 @@ def _hull(points: np.ndarray) -> np.ndarray:
         return out
     lower, upper = half(pts), half(reversed(pts))
     return np.array(lower[:-1] + upper[:-1])
+
+
+def peg_hull(shot: Shot) -> np.ndarray | None:
+    """The convex hull of the standing cylinders' centres (a peg board's pegs; the hull a
+    trial's end is judged on, sim.world.pegs), or None where there are fewer than three."""
+    centres = []
+    for eid, e in shot.entities.items():
+        if eid.startswith("module"):
+            continue
+        for prim in e.get("cylinders", []):
+            a, b, d = _cylinder_ends(prim)
+            if np.hypot(*(b - a)[:2]) < 1e-3 * d:
+                centres.append(a[:2])
+    return _hull(np.array(centres)) if len(centres) >= 3 else None
 
 
 def _cylinder_ends(prim: dict) -> tuple[np.ndarray, np.ndarray, float]:
@@ -221,12 +237,36 @@ def draw_overlay(ax, view: str, shot: Shot, overlay: Overlay, legend: bool) -> N
             from matplotlib.patches import Circle
             ax.add_patch(Circle((gx, gy), overlay.goal_reach, fill=False, color="tab:green",
                                 ls=":"))
+    if overlay.hull is not None and len(overlay.hull) > 2 and view == "top":
+        ring = np.vstack([overlay.hull, overlay.hull[:1]])
+        ax.plot(ring[:, 0], ring[:, 1], color="0.3", lw=0.8, ls=":", label="pegs' hull")
     head = _head(shot)
     if head is not None:
         ax.plot(*xyz(head[None, :]), "^", color="tab:red", ms=7, mec="k", mew=0.5,
                 label="head")
     if legend:
         ax.legend(loc="upper left", fontsize=6, framealpha=0.8)
+
+
+def draw_heading(ax, series: dict) -> None:
+    """The heading over the run (deg): the commanded one, the host's estimate (the body's
+    mean axis, from the IMUs) and the simulator's truth of the same axis, a second measure."""
+    if ax.name == "3d":  # the strip's axes are one kind; this panel is a plain plot
+        fig, spec = ax.figure, ax.get_subplotspec()
+        ax.remove()
+        ax = fig.add_subplot(spec)
+    t = np.asarray(series["t"], dtype=float)
+    for key, style, label in (("target", dict(color="k", ls="--", lw=1), "commanded"),
+                              ("truth", dict(color="0.6", lw=2.5), "truth (simulator)"),
+                              ("estimate", dict(color="tab:red", lw=1), "estimate (IMUs)")):
+        y = series.get(key)
+        if y is not None and len(y) == len(t):
+            ax.plot(t, y, label=label, **style)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("heading (deg)")
+    ax.set_title("the body's heading", fontsize=9)
+    ax.legend(loc="best", fontsize=6, framealpha=0.8)
+    ax.grid(alpha=0.3)
 
 
 def _frame_axes(ax, view: str, low: np.ndarray, high: np.ndarray) -> None:
@@ -272,10 +312,12 @@ def _figure(view: str, panels: int, size: tuple[float, float]):
 
 
 def _limits(view: str, shot_list: Sequence[Shot]) -> tuple[np.ndarray, np.ndarray]:
-    """The robot's reach in the run, and the world's solids around it (not a whole board)."""
+    """The robot's reach in the run; seen from above, the whole world too (a board's every
+    peg), in 3-D the solids around the robot."""
     low, high = bounds(shot_list, robot_only=True)
     if view == "top":
-        return low - 0.15, high + 0.15
+        world_low, world_high = bounds(shot_list[:1])
+        return np.minimum(low - 0.15, world_low), np.maximum(high + 0.15, world_high)
     low, high = low - [0.15, 0.15, 0.0], high + [0.15, 0.15, 0.0]
     low[2] = min(0.0, float(bounds(shot_list[:1])[0][2]))  # a platform sunk in the floor
     return low, high
@@ -300,13 +342,17 @@ def strip(out: str | Path, shot_list: Sequence[Shot], view: str, title: str = ""
         raise ValueError("no /scene messages to draw")
     pick = [shot_list[int(i)] for i in np.linspace(0, len(shot_list) - 1,
                                                     min(panels, len(shot_list)))]
-    plt, fig, axes = _figure(view, len(pick), (4.2, 3.8) if view == "top" else (4.6, 4.2))
+    extra = overlay.heading is not None
+    plt, fig, axes = _figure(view, len(pick) + extra, (4.2, 3.8) if view == "top" else
+                             (4.6, 4.2))
     low, high = _reach(view, shot_list, overlay)
     for i, (ax, s) in enumerate(zip(axes, pick)):
         _draw(ax, view, s, low, high)
         draw_overlay(ax, view, s, overlay, legend=i == 0)
         note = f"\n{overlay.note}" if overlay.note and i == len(pick) - 1 else ""
         ax.set_title(f"{title}t = {s.time:.1f} s{note}", fontsize=9)
+    if extra:
+        draw_heading(axes[-1], overlay.heading)
     fig.tight_layout()
     fig.savefig(out, dpi=100)
     plt.close(fig)
