@@ -47,12 +47,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .cpg.controller import CPGController
+from .estimation.rotations import wrap
 from .observation import CHASSIS, Observation
-
-
-def wrap(angle: float) -> float:
-    """`angle` (rad) in [-pi, pi)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -150,12 +147,9 @@ class OffsetHeld:
     kappa, slewed at `gains.rate`, added to the set-points of its in-plane joints (`indices`),
     as a shape's kappa is (eq. 11's offset). Everything else is the controller's own."""
 
-    def __init__(self, controller, hold: HeadingHold):
-        indices = getattr(controller, "indices", None)  # CPGController's in-plane joints
-        if indices is None:
-            raise ValueError(f"{controller.name}: no in-plane joints to hold a heading with")
+    def __init__(self, controller: CPGController, hold: HeadingHold):
         self.inner, self.hold = controller, hold
-        self.indices = np.asarray(indices, dtype=int)
+        self.indices = controller.indices  # its in-plane joints
         self.kappa = 0.0
 
     def __getattr__(self, name: str):

@@ -344,10 +344,10 @@ class SteeredController:
     def step(self, obs: Observation, dt: float) -> np.ndarray:
         if obs.chassis is not None:  # for a planner: where the body points, by the estimate
             self.estimated_heading = obs.chassis.heading
-        if self.hold is not None and obs.chassis is not None:
-            self.steering.targets["kappa"] = self.hold.update(obs.chassis.heading, dt)
-            if self._unjam is not None:
-                self._unjam.prefer = self.hold.unjam_side()
+            if self.hold is not None:
+                self.steering.targets["kappa"] = self.hold.update(obs.chassis.heading, dt)
+                if self._unjam is not None:
+                    self._unjam.prefer = self.hold.unjam_side()
         self.steering.advance(self.inner.t, dt)
         theta = self.inner.step(obs, dt)
         if self.adapt is not None:
@@ -364,6 +364,7 @@ def held(controller, heading: float = 0.0, limits: dict[str, Limit] | None = Non
     """`controller` holding `heading` (rad from the heading the robot started in; controller.
     heading): a shape gait as a `SteeredController` (its kappa owned by the hold, its other
     parameters still steerable), a CPG through its in-plane joints' offset (`OffsetHeld`)."""
+    from .cpg.controller import CPGController
     from .shape_controller import ShapeController
     omega = float(controller.omega or 0.0)
     if omega == 0.0:
@@ -374,4 +375,7 @@ def held(controller, heading: float = 0.0, limits: dict[str, Limit] | None = Non
                      else controller.shape)
         hold = HeadingHold(core.repeats * 2 * np.pi / abs(omega), heading, gains, core.turning)
         return SteeredController(controller, limits, hold=hold)
-    return OffsetHeld(controller, HeadingHold(2 * np.pi / abs(omega), heading, gains))
+    if isinstance(controller, CPGController):
+        return OffsetHeld(controller, HeadingHold(2 * np.pi / abs(omega), heading, gains))
+    raise ValueError(f"{controller.name}: neither a shape gait nor a CPG, so no kappa to hold "
+                     "a heading with")

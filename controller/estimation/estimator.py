@@ -203,10 +203,10 @@ class ChassisEstimator:
     def _chassis(self, modules: int, dt: float = 0.0) -> Chassis:
         roll, pitch, yaw = so3.euler1(self.rotation)
         before = self._angles
-        yaw = before[2] + (yaw - before[2] + math.pi) % (2 * math.pi) - math.pi
+        yaw = before[2] + so3.wrap(yaw - before[2])
         now = (roll, pitch, yaw)
         rates = tuple((a - b) / dt for a, b in zip(now, before)) if dt > 0 else (0.0,) * 3
         self._angles = now
         h = body_heading(self.rotation @ self._axes)
-        self._heading += (h - self._heading + math.pi) % (2 * math.pi) - math.pi
+        self._heading += so3.wrap(h - self._heading)
         return Chassis(*now, *rates, self.rotation.copy(), modules, self._heading)

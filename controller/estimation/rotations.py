@@ -1,11 +1,17 @@
 """Rotation matrices, vectorised over modules: axis-angle to matrix and back (SO(3)'s exp and
-log), and the roll, pitch and yaw of a frame (Z-Y-X Euler angles, aerospace order)."""
+log), the roll, pitch and yaw of a frame (Z-Y-X Euler angles, aerospace order), and an
+angle's wrap."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+
+def wrap(angle):
+    """An angle (rad; a number or an array) in [-pi, pi)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def hat(v: np.ndarray) -> np.ndarray:

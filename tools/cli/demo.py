@@ -25,6 +25,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import shlex
 
 from . import control
@@ -68,8 +69,8 @@ def _heading(text: str) -> float | None:
     try:
         value = float(text)
     except ValueError:
-        value = float("nan")
-    if not value == value or value in (float("inf"), float("-inf")):
+        value = math.nan
+    if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r}: degrees, e.g. 0 or -30, or off")
     return value
 

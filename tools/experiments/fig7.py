@@ -75,15 +75,13 @@ def pile_exit(box: tuple[float, float, float, float]):
 def trials(opts) -> list[Trial]:
     seed = SEED if opts.seed is None else opts.seed
     tables = constants_of(opts)
-    out = [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
+    held = ({"heading": math.radians(opts.heading)}  # every controller with a held heading
+            if getattr(opts, "heading", None) is not None else {})
+    return [Trial("fig7", f"{c}/seed{s}", {"controller": c, "seed": s,
                                            "time": opts.time or TIME,
-                                           "constants": tables.get(c, {})}, str(opts.out),
-                  seconds=opts.time or TIME)
+                                           "constants": tables.get(c, {}), **held},
+                  str(opts.out), seconds=opts.time or TIME)
             for s in range(seed, seed + (opts.trials or 5)) for c in names(opts)]
-    if getattr(opts, "heading", None) is not None:  # every controller with a held heading
-        for t in out:
-            t.params["heading"] = math.radians(opts.heading)
-    return out
 
 
 def run(trial: Trial) -> dict:

@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from controller.estimation.rotations import wrap
+
 from . import physics
 from .trial import Trial
 
@@ -76,7 +78,7 @@ def pursue(com, body_heading: float, goal) -> tuple[float, float]:
     pursuit on the heading."""
     to_goal = np.subtract(goal, com[:2])
     alpha = math.atan2(to_goal[1], to_goal[0]) - body_heading
-    alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
+    alpha = wrap(alpha)
     return float(np.clip(-GAIN * math.sin(alpha), -KAPPA_MAX, KAPPA_MAX)), alpha
 
 

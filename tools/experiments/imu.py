@@ -15,13 +15,12 @@ rocks:2101 were): peg boards 8000.., the 3-D twins' 8100.., rock piles 2400...
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 
 from controller.estimation import virtual_chassis
-from controller.estimation.rotations import euler_zyx
+from controller.estimation.rotations import euler_zyx, wrap
 from tools.logs.reader import read_messages
 
 from .session import daemon_run
@@ -113,9 +112,6 @@ def _errors(t_est: np.ndarray, e: np.ndarray, truth: np.ndarray, still: float) -
     yaw_true = _unwrap(truth[:, 3])
     yaw_true -= yaw_true[0]
     yaw_est = e[:, 2] - e[0, 2]
-
-    def wrap(x):
-        return (x + math.pi) % (2 * math.pi) - math.pi
 
     err = np.degrees(np.column_stack([wrap(e[:, 0] - truth[:, 1]), wrap(e[:, 1] - truth[:, 2]),
                                       yaw_est - yaw_true]))

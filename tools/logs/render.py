@@ -251,10 +251,6 @@ def draw_overlay(ax, view: str, shot: Shot, overlay: Overlay, legend: bool) -> N
 def draw_heading(ax, series: dict) -> None:
     """The heading over the run (deg): the commanded one, the host's estimate (the body's
     mean axis, from the IMUs) and the simulator's truth of the same axis, a second measure."""
-    if ax.name == "3d":  # the strip's axes are one kind; this panel is a plain plot
-        fig, spec = ax.figure, ax.get_subplotspec()
-        ax.remove()
-        ax = fig.add_subplot(spec)
     t = np.asarray(series["t"], dtype=float)
     for key, style, label in (("target", dict(color="k", ls="--", lw=1), "commanded"),
                               ("truth", dict(color="0.6", lw=2.5), "truth (simulator)"),
@@ -301,13 +297,16 @@ def _draw(ax, view: str, shot: Shot, low: np.ndarray, high: np.ndarray) -> None:
     _frame_axes(ax, view, low, high)
 
 
-def _figure(view: str, panels: int, size: tuple[float, float]):
+def _figure(view: str, panels: int, size: tuple[float, float], plots: int = 0):
+    """A row of `panels` views of the world and, after them, `plots` plain plots."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig = plt.figure(figsize=(size[0] * panels, size[1]))
-    axes = [fig.add_subplot(1, panels, i + 1, **({"projection": "3d"} if view == "3d" else {}))
-            for i in range(panels)]
+    n = panels + plots
+    fig = plt.figure(figsize=(size[0] * n, size[1]))
+    axes = [fig.add_subplot(1, n, i + 1, **({"projection": "3d"} if view == "3d" and i < panels
+                                             else {}))
+            for i in range(n)]
     return plt, fig, axes
 
 
@@ -343,8 +342,8 @@ def strip(out: str | Path, shot_list: Sequence[Shot], view: str, title: str = ""
     pick = [shot_list[int(i)] for i in np.linspace(0, len(shot_list) - 1,
                                                     min(panels, len(shot_list)))]
     extra = overlay.heading is not None
-    plt, fig, axes = _figure(view, len(pick) + extra, (4.2, 3.8) if view == "top" else
-                             (4.6, 4.2))
+    plt, fig, axes = _figure(view, len(pick), (4.2, 3.8) if view == "top" else (4.6, 4.2),
+                             plots=extra)
     low, high = _reach(view, shot_list, overlay)
     for i, (ax, s) in enumerate(zip(axes, pick)):
         _draw(ax, view, s, low, high)
